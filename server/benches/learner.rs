@@ -1,0 +1,2 @@
+//! Criterion benchmark of the learner's ask.
+fn main() {}

@@ -1,0 +1,6 @@
+//! GraspLab: a lab server in which a robot learns to grasp novel objects by trial and error.
+//!
+//! The upper level is the Continuum Gaussian Bandits learner ([`learner`]); the lower level,
+//! the world and the server are described in `ARCHITECTURE.md` at the repository root.
+
+pub mod learner;
