@@ -4,3 +4,4 @@
 //! the world and the server are described in `ARCHITECTURE.md` at the repository root.
 
 pub mod learner;
+pub mod perception;
