@@ -1,5 +1,90 @@
 //! The `grasplab` command: runs the lab server, benchmarks and figure generators.
 
+use anyhow::Context;
+use clap::{Parser, Subcommand};
+use grasplab::http::{AppState, app};
+use grasplab::lab::Learners;
+use grasplab::store::Store;
+use std::net::SocketAddr;
+use std::path::PathBuf;
+use std::sync::Arc;
+
+/// GraspLab: a robot learns to grasp novel objects by trial and error.
+#[derive(Debug, Parser)]
+#[command(name = "grasplab", version, about)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Run the lab server (REST API under /api).
+    Serve {
+        /// Address to listen on; the default is loopback only.
+        #[arg(long, default_value = "127.0.0.1:8080")]
+        addr: SocketAddr,
+        /// Directory of the SQLite database and uploads.
+        #[arg(long, default_value = "./lab-data")]
+        data_dir: PathBuf,
+    },
+}
+
 fn main() -> anyhow::Result<()> {
-    Ok(())
+    tracing_subscriber::fmt()
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env()
+                .unwrap_or_else(|_| "info,tower_http=warn".into()),
+        )
+        .with_writer(std::io::stderr)
+        .init();
+    match Cli::parse().command {
+        Command::Serve { addr, data_dir } => serve(addr, data_dir),
+    }
+}
+
+fn serve(addr: SocketAddr, data_dir: PathBuf) -> anyhow::Result<()> {
+    let store = Store::open(&data_dir)
+        .with_context(|| format!("opening the database in {}", data_dir.display()))?;
+    let learners = Learners::load(Arc::new(store)).context("loading the stored learners")?;
+    tracing::info!(learners = learners.len(), data_dir = %data_dir.display(), "state loaded");
+    let state = AppState {
+        learners: Arc::new(learners),
+        started: std::time::Instant::now(),
+    };
+    let runtime = tokio::runtime::Runtime::new().context("starting the async runtime")?;
+    runtime.block_on(async move {
+        let listener = tokio::net::TcpListener::bind(addr)
+            .await
+            .with_context(|| format!("binding {addr}"))?;
+        let local = listener.local_addr()?;
+        // Scripts and the api-tests read this line to learn the port when --addr has port 0.
+        println!("grasplab listening on http://{local}");
+        tracing::info!(%local, "listening");
+        axum::serve(listener, app(state))
+            .with_graceful_shutdown(shutdown_signal())
+            .await
+            .context("serving")?;
+        tracing::info!("shut down cleanly");
+        Ok(())
+    })
+}
+
+async fn shutdown_signal() {
+    let ctrl_c = async {
+        let _ = tokio::signal::ctrl_c().await;
+    };
+    #[cfg(unix)]
+    let term = async {
+        if let Ok(mut s) = tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate())
+        {
+            s.recv().await;
+        }
+    };
+    #[cfg(not(unix))]
+    let term = std::future::pending::<()>();
+    tokio::select! {
+        _ = ctrl_c => {},
+        _ = term => {},
+    }
 }

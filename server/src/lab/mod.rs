@@ -1,0 +1,8 @@
+//! The lab: the learners (and, later, controllers and robot sessions) the server hosts.
+//!
+//! Each change is committed to the store before it touches the in-memory state, so an answer
+//! the caller receives always describes durable data.
+
+mod learners;
+
+pub use learners::{CreateLearner, LabError, LearnerId, LearnerView, Learners};

@@ -1,0 +1,314 @@
+//! The Continuum Gaussian Bandits learner (Algorithm 1): ask for the next action, tell its reward.
+
+use super::bounds::Bounds;
+use super::error::{LearnerError, check_finite};
+use super::gp::Gp;
+use super::hyperparameters::{WidthFit, fit_widths};
+use super::mode_search::{Maximum, SearchStats, find_maxima};
+use super::params::LearnerParams;
+use serde::{Deserialize, Serialize};
+
+/// One tried action and its reward.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Observation {
+    /// The action, in the learner's input coordinates (for grasps: the object frame).
+    pub x: Vec<f64>,
+    /// The reward, in [0, 1].
+    pub reward: f64,
+}
+
+/// The learner's answer to "what next?".
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Suggestion {
+    /// The action with the largest merit found.
+    pub x: Vec<f64>,
+    /// Posterior mean μ(x).
+    pub mean: f64,
+    /// Latent standard deviation σ(x) (the uncertainty of the expected reward, without noise).
+    pub std: f64,
+    /// Merit M(x) = μ(x) + κσ(x) (κ = 1 for CGB).
+    pub merit: f64,
+    /// Exploitation ratio μ/M (0 when M ≤ 0).
+    pub exploitation: f64,
+    /// Number of distinct local maxima found.
+    pub maxima: usize,
+    /// The paper's convergence criterion: μ(x) exceeds the merit of every other distinct
+    /// maximum (vacuously true when only one maximum was found; false with no data).
+    pub converged: bool,
+    /// The distinct maxima, best merit first (the first is `x`).
+    pub candidates: Vec<Maximum>,
+    /// Statistics of the search.
+    pub stats: SearchStats,
+}
+
+/// A CGB learner: a GP model of the reward over a box of actions and the mode search on its
+/// merit. Pure computation: no IO, every random choice seeded by the caller.
+#[derive(Debug, Clone)]
+pub struct Learner {
+    bounds: Bounds,
+    params: LearnerParams,
+    gp: Gp,
+    observations: Vec<Observation>,
+}
+
+impl Learner {
+    /// A learner with no data. Checks `params` against `bounds`.
+    pub fn new(bounds: Bounds, params: LearnerParams) -> Result<Self, LearnerError> {
+        Self::with_observations(bounds, params, Vec::new())
+    }
+
+    /// A learner that starts from prior observations (Section 2.6: demonstrated grasps with
+    /// their rewards), which count like any other data. Checks everything before building.
+    pub fn with_observations(
+        bounds: Bounds,
+        params: LearnerParams,
+        observations: Vec<Observation>,
+    ) -> Result<Self, LearnerError> {
+        params.validate(&bounds)?;
+        for o in &observations {
+            check_observation(&bounds, &o.x, o.reward)?;
+        }
+        let gp = Gp::with_data(
+            params.signal_std,
+            params.noise_std,
+            params.kernel_widths.clone(),
+            observations.iter().map(|o| (o.x.as_slice(), o.reward)),
+        );
+        Ok(Self {
+            bounds,
+            params,
+            gp,
+            observations,
+        })
+    }
+
+    /// Adds an observation (O(N²)). Refuses, changing nothing, a point of the wrong dimension,
+    /// outside the bounds or not finite, and a reward outside [0, 1].
+    pub fn tell(&mut self, x: &[f64], reward: f64) -> Result<(), LearnerError> {
+        check_observation(&self.bounds, x, reward)?;
+        self.gp.push(x, reward);
+        self.observations.push(Observation {
+            x: x.to_vec(),
+            reward,
+        });
+        Ok(())
+    }
+
+    /// The next action to try: the best of the local maxima of μ + σ found from every stored
+    /// sample. With no data: the centre of the bounds, whose merit is σ_a.
+    pub fn ask(&self) -> Suggestion {
+        self.ask_with_exploration(self.params.search.exploration)
+    }
+
+    /// Like [`Learner::ask`] with the merit μ + κσ (GP-UCB uses κ = √β_t).
+    pub fn ask_with_exploration(&self, kappa: f64) -> Suggestion {
+        let mut search = self.params.search.clone();
+        search.exploration = kappa.max(0.0);
+        let mut starts: Vec<Vec<f64>> = self.observations.iter().map(|o| o.x.clone()).collect();
+        // Repeated actions climb the same path: start once from each distinct one.
+        starts.sort_by(|a, b| {
+            a.iter()
+                .zip(b)
+                .map(|(p, q)| p.total_cmp(q))
+                .find(|o| o.is_ne())
+                .unwrap_or(std::cmp::Ordering::Equal)
+        });
+        starts.dedup();
+        if starts.is_empty() {
+            let x = self.bounds.centre();
+            let (mean, std) = self.gp.predict(&x);
+            let merit = mean + search.exploration * std;
+            return Suggestion {
+                candidates: vec![Maximum {
+                    x: x.clone(),
+                    mean,
+                    std,
+                    merit,
+                    converged: false,
+                    starts: 0,
+                }],
+                x,
+                mean,
+                std,
+                merit,
+                exploitation: ratio(mean, merit),
+                maxima: 0,
+                converged: false,
+                stats: SearchStats::default(),
+            };
+        }
+        let (candidates, stats) = find_maxima(&self.gp, &self.bounds, &starts, &search);
+        let best = candidates[0].clone();
+        let converged = candidates[1..].iter().all(|m| best.mean > m.merit);
+        Suggestion {
+            x: best.x,
+            mean: best.mean,
+            std: best.std,
+            merit: best.merit,
+            exploitation: ratio(best.mean, best.merit),
+            maxima: candidates.len(),
+            converged,
+            candidates,
+            stats,
+        }
+    }
+
+    /// μ and σ at `x` (input coordinates).
+    pub fn predict(&self, x: &[f64]) -> (f64, f64) {
+        self.gp.predict(x)
+    }
+
+    /// Checks an observation against `bounds` as [`Learner::tell`] would, without telling it.
+    pub fn check_observation(bounds: &Bounds, x: &[f64], reward: f64) -> Result<(), LearnerError> {
+        check_observation(bounds, x, reward)
+    }
+
+    /// The action box.
+    pub fn bounds(&self) -> &Bounds {
+        &self.bounds
+    }
+
+    /// The settings, with the kernel widths currently in use.
+    pub fn params(&self) -> &LearnerParams {
+        &self.params
+    }
+
+    /// Every observation, in the order told (prior data first).
+    pub fn observations(&self) -> &[Observation] {
+        &self.observations
+    }
+
+    /// The GP model.
+    pub fn gp(&self) -> &Gp {
+        &self.gp
+    }
+
+    /// The observed action with the highest posterior mean (robust to noisy rewards), with its
+    /// index and mean.
+    pub fn best(&self) -> Option<(usize, &Observation, f64)> {
+        self.observations
+            .iter()
+            .enumerate()
+            .map(|(i, o)| (i, o, self.gp.predict(&o.x).0))
+            .max_by(|a, b| a.2.total_cmp(&b.2))
+    }
+
+    /// Fits the kernel widths to the data by maximising the log marginal likelihood and rebuilds
+    /// the model (O(N³) per likelihood evaluation). Returns the log marginal likelihood reached.
+    pub fn fit_widths(&mut self, fit: &WidthFit) -> f64 {
+        let data: Vec<(Vec<f64>, f64)> = self
+            .observations
+            .iter()
+            .map(|o| (o.x.clone(), o.reward))
+            .collect();
+        let (widths, lml) = fit_widths(
+            &data,
+            &self.bounds,
+            self.params.signal_std,
+            self.params.noise_std,
+            &self.params.kernel_widths,
+            fit,
+        );
+        self.params.kernel_widths = widths;
+        self.gp = Gp::with_data(
+            self.params.signal_std,
+            self.params.noise_std,
+            self.params.kernel_widths.clone(),
+            data.iter().map(|(x, r)| (x.as_slice(), *r)),
+        );
+        lml
+    }
+}
+
+fn ratio(mean: f64, merit: f64) -> f64 {
+    if merit > 0.0 { mean / merit } else { 0.0 }
+}
+
+fn check_observation(bounds: &Bounds, x: &[f64], reward: f64) -> Result<(), LearnerError> {
+    bounds.check_point("x", x)?;
+    check_finite("reward", &[reward])?;
+    if !(0.0..=1.0).contains(&reward) {
+        return Err(LearnerError::OutOfRange {
+            field: "reward",
+            value: reward,
+            min: 0.0,
+            max: 1.0,
+        });
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn learner_1d() -> Learner {
+        let b = Bounds::new(vec![[0.0, 1.0]]).unwrap();
+        let mut p = LearnerParams::for_bounds(&b);
+        p.kernel_widths = vec![0.08];
+        Learner::new(b, p).unwrap()
+    }
+
+    #[test]
+    fn empty_learner_asks_for_the_centre_with_merit_sigma_a() {
+        let s = learner_1d().ask();
+        assert_eq!(s.x, vec![0.5]);
+        assert!((s.merit - 0.75).abs() < 1e-12);
+        assert_eq!(s.maxima, 0);
+        assert!(!s.converged);
+    }
+
+    #[test]
+    fn bad_tells_change_nothing() {
+        let mut l = learner_1d();
+        l.tell(&[0.2], 0.5).unwrap();
+        assert!(l.tell(&[0.2, 0.3], 0.5).is_err());
+        assert!(l.tell(&[f64::NAN], 0.5).is_err());
+        assert!(l.tell(&[0.2], 1.5).is_err());
+        assert!(l.tell(&[1.2], 0.5).is_err());
+        assert_eq!(l.observations().len(), 1);
+        assert_eq!(l.gp().len(), 1);
+    }
+
+    #[test]
+    fn learner_converges_on_the_peak_of_a_noiseless_bandit() {
+        let mut l = learner_1d();
+        let f = |x: f64| (-((x - 0.7) / 0.12).powi(2)).exp() * 0.9 + 0.05;
+        for x in [0.0, 1.0 / 3.0, 2.0 / 3.0, 1.0] {
+            l.tell(&[x], f(x)).unwrap();
+        }
+        for _ in 0..40 {
+            let s = l.ask();
+            l.tell(&s.x, f(s.x[0])).unwrap();
+        }
+        let s = l.ask();
+        assert!((s.x[0] - 0.7).abs() < 0.03, "{s:?}");
+        assert!(s.exploitation > 0.8, "{}", s.exploitation);
+        let (_, best, _) = l.best().unwrap();
+        assert!((best.x[0] - 0.7).abs() < 0.05);
+    }
+
+    #[test]
+    fn prior_observations_count_like_any_data() {
+        let b = Bounds::new(vec![[0.0, 1.0]]).unwrap();
+        let p = LearnerParams::for_bounds(&b);
+        let obs = vec![
+            Observation {
+                x: vec![0.3],
+                reward: 0.9,
+            },
+            Observation {
+                x: vec![0.8],
+                reward: 0.1,
+            },
+        ];
+        let mut told = Learner::new(b.clone(), p.clone()).unwrap();
+        for o in &obs {
+            told.tell(&o.x, o.reward).unwrap();
+        }
+        let prior = Learner::with_observations(b, p, obs).unwrap();
+        // Incremental and one-shot factorisations agree up to rounding.
+        assert!((told.ask().x[0] - prior.ask().x[0]).abs() < 1e-9);
+        assert!(prior.ask().x[0] < 0.55);
+    }
+}

@@ -1,0 +1,470 @@
+//! Gaussian-process regression of the reward with a squared-exponential kernel (Section 2.2).
+//!
+//! k(x, y) = σ_a² exp(−½ (x−y)ᵀ W (x−y)) with W = diag(1/width²). Internally every input is
+//! stored in scaled coordinates `z_i = x_i / width_i`, in which the kernel is isotropic with unit
+//! width; gradients reported by [`Gp::probe`] are with respect to z.
+//!
+//! The model keeps the Cholesky factor L of `K + σ_s² I`, its inverse `L⁻¹` and the precision
+//! matrix `A = (K + σ_s² I)⁻¹ = L⁻ᵀ L⁻¹`, and extends all three by one row per observation in
+//! O(N²): a new row r of `L⁻¹` adds `r rᵀ` to A. The explicit A lets the mode search evaluate
+//! many points at once as one matrix product.
+
+use nalgebra::{DMatrix, DVector};
+use rayon::prelude::*;
+
+/// Number of probe points handled by one parallel task.
+const PROBE_CHUNK: usize = 16;
+/// Largest number of jitter increases tried before the model gives up on exactness.
+const MAX_JITTER_TRIES: usize = 12;
+
+/// The mean, latent variance and their gradients (in scaled coordinates) at one point.
+#[derive(Debug, Clone)]
+pub struct Probe {
+    /// Posterior mean μ of the reward.
+    pub mean: f64,
+    /// Posterior variance σ² of the latent reward (not including observation noise); never
+    /// negative.
+    pub var: f64,
+    /// ∂μ/∂z.
+    pub grad_mean: DVector<f64>,
+    /// ∂σ²/∂z.
+    pub grad_var: DVector<f64>,
+}
+
+impl Probe {
+    /// Latent standard deviation σ = √σ².
+    pub fn std(&self) -> f64 {
+        self.var.sqrt()
+    }
+}
+
+/// A GP posterior over rewards, conditioned on the observations told so far.
+#[derive(Debug, Clone)]
+pub struct Gp {
+    widths: Vec<f64>,
+    signal_var: f64,
+    noise_var: f64,
+    /// Extra diagonal added after a factorisation failed; 0 when none was needed.
+    jitter: f64,
+    /// Observed inputs in scaled coordinates, one column per observation.
+    z: DMatrix<f64>,
+    /// Observed rewards.
+    t: DVector<f64>,
+    chol: DMatrix<f64>,
+    chol_inv: DMatrix<f64>,
+    precision: DMatrix<f64>,
+    alpha: DVector<f64>,
+}
+
+impl Gp {
+    /// An empty model with prior std `signal_std`, noise std `noise_std` and one kernel width per
+    /// input dimension. The caller validates the numbers (see `LearnerParams::validate`).
+    pub fn new(signal_std: f64, noise_std: f64, widths: Vec<f64>) -> Self {
+        let d = widths.len();
+        Self {
+            widths,
+            signal_var: signal_std * signal_std,
+            noise_var: noise_std * noise_std,
+            jitter: 0.0,
+            z: DMatrix::zeros(d, 0),
+            t: DVector::zeros(0),
+            chol: DMatrix::zeros(0, 0),
+            chol_inv: DMatrix::zeros(0, 0),
+            precision: DMatrix::zeros(0, 0),
+            alpha: DVector::zeros(0),
+        }
+    }
+
+    /// A model of `observations` (input, reward) fitted in one factorisation: O(N³).
+    pub fn with_data<'a>(
+        signal_std: f64,
+        noise_std: f64,
+        widths: Vec<f64>,
+        observations: impl IntoIterator<Item = (&'a [f64], f64)>,
+    ) -> Self {
+        let mut gp = Self::new(signal_std, noise_std, widths);
+        let (mut cols, mut ts) = (Vec::new(), Vec::new());
+        for (x, r) in observations {
+            cols.push(gp.scale(x));
+            ts.push(r);
+        }
+        if !cols.is_empty() {
+            gp.z = DMatrix::from_columns(&cols);
+            gp.t = DVector::from_vec(ts);
+            gp.refactor();
+        }
+        gp
+    }
+
+    /// Number of input dimensions.
+    pub fn dim(&self) -> usize {
+        self.widths.len()
+    }
+
+    /// Number of observations.
+    pub fn len(&self) -> usize {
+        self.t.len()
+    }
+
+    /// True before the first observation.
+    pub fn is_empty(&self) -> bool {
+        self.t.is_empty()
+    }
+
+    /// Kernel widths, in input units.
+    pub fn widths(&self) -> &[f64] {
+        &self.widths
+    }
+
+    /// Prior variance σ_a².
+    pub fn signal_var(&self) -> f64 {
+        self.signal_var
+    }
+
+    /// Noise variance σ_s² plus any jitter that was needed to factorise.
+    pub fn effective_noise_var(&self) -> f64 {
+        self.noise_var + self.jitter
+    }
+
+    /// Jitter added to the diagonal after a failed factorisation (0 when none was needed).
+    pub fn jitter(&self) -> f64 {
+        self.jitter
+    }
+
+    /// α = (K + σ_s² I)⁻¹ t.
+    pub fn alpha(&self) -> &DVector<f64> {
+        &self.alpha
+    }
+
+    /// Observed rewards t.
+    pub fn rewards(&self) -> &DVector<f64> {
+        &self.t
+    }
+
+    /// Observed inputs in scaled coordinates, one column each.
+    pub fn scaled_inputs(&self) -> &DMatrix<f64> {
+        &self.z
+    }
+
+    /// Diagonal of the Cholesky factor of `K + σ_s² I` (for the log determinant).
+    pub fn chol_diagonal(&self) -> DVector<f64> {
+        self.chol.diagonal()
+    }
+
+    /// The precision matrix `(K + σ_s² I)⁻¹`.
+    pub fn precision(&self) -> &DMatrix<f64> {
+        &self.precision
+    }
+
+    /// Scaled coordinates `z_i = x_i / width_i` of an input.
+    pub fn scale(&self, x: &[f64]) -> DVector<f64> {
+        DVector::from_iterator(x.len(), x.iter().zip(&self.widths).map(|(v, w)| v / w))
+    }
+
+    /// Input coordinates of a scaled point.
+    pub fn unscale(&self, z: &DVector<f64>) -> Vec<f64> {
+        z.iter().zip(&self.widths).map(|(v, w)| v * w).collect()
+    }
+
+    /// k(z, z_j) for a scaled point and the j-th stored input.
+    fn kernel_to_column(&self, z: &DVector<f64>, j: usize) -> f64 {
+        let sq: f64 = z
+            .iter()
+            .zip(self.z.column(j).iter())
+            .map(|(a, b)| (a - b) * (a - b))
+            .sum();
+        self.signal_var * (-0.5 * sq).exp()
+    }
+
+    /// Adds one observation in O(N²), extending the Cholesky factor by one row. Falls back to a
+    /// full refactorisation with more jitter if the new pivot is not safely positive.
+    pub fn push(&mut self, x: &[f64], reward: f64) {
+        let z_new = self.scale(x);
+        let n = self.len();
+        let b = DVector::from_fn(n, |j, _| self.kernel_to_column(&z_new, j));
+        let c = self.signal_var + self.noise_var + self.jitter;
+
+        let mut z = std::mem::replace(&mut self.z, DMatrix::zeros(0, 0));
+        z = z.insert_column(n, 0.0);
+        z.set_column(n, &z_new);
+        self.z = z;
+        let t = std::mem::replace(&mut self.t, DVector::zeros(0));
+        self.t = t.insert_row(n, reward);
+
+        let l = self
+            .chol
+            .solve_lower_triangular(&b)
+            .unwrap_or_else(|| DVector::from_element(n, f64::NAN));
+        let pivot_sq = c - l.norm_squared();
+        // The pivot is σ_s² plus the latent posterior variance at the new point, so it is at
+        // least σ_s² in exact arithmetic; far below that, rounding has taken over.
+        if !(pivot_sq.is_finite() && pivot_sq > 1e-3 * self.noise_var) {
+            self.refactor();
+            return;
+        }
+        let pivot = pivot_sq.sqrt();
+
+        let chol = std::mem::replace(&mut self.chol, DMatrix::zeros(0, 0));
+        let mut chol = chol.resize(n + 1, n + 1, 0.0);
+        for j in 0..n {
+            chol[(n, j)] = l[j];
+        }
+        chol[(n, n)] = pivot;
+        self.chol = chol;
+
+        // New row of L⁻¹: [−lᵀ L⁻¹ / pivot, 1 / pivot].
+        let mut r = DVector::zeros(n + 1);
+        let head = self.chol_inv.tr_mul(&l) / -pivot;
+        r.rows_mut(0, n).copy_from(&head);
+        r[n] = 1.0 / pivot;
+        let chol_inv = std::mem::replace(&mut self.chol_inv, DMatrix::zeros(0, 0));
+        let mut chol_inv = chol_inv.resize(n + 1, n + 1, 0.0);
+        chol_inv.row_mut(n).copy_from(&r.transpose());
+        self.chol_inv = chol_inv;
+
+        let precision = std::mem::replace(&mut self.precision, DMatrix::zeros(0, 0));
+        let mut precision = precision.resize(n + 1, n + 1, 0.0);
+        precision.ger(1.0, &r, &r, 1.0);
+        self.precision = precision;
+
+        let alpha = std::mem::replace(&mut self.alpha, DVector::zeros(0));
+        let mut alpha = alpha.insert_row(n, 0.0);
+        alpha.axpy(r.dot(&self.t), &r, 1.0);
+        self.alpha = alpha;
+    }
+
+    /// Gram matrix of the stored inputs (without noise).
+    pub fn gram(&self) -> DMatrix<f64> {
+        let n = self.len();
+        let mut k = DMatrix::zeros(n, n);
+        for i in 0..n {
+            for j in 0..=i {
+                let v = self.kernel_to_column(&self.z.column(i).clone_owned(), j);
+                k[(i, j)] = v;
+                k[(j, i)] = v;
+            }
+        }
+        k
+    }
+
+    /// Refactorises `K + (σ_s² + jitter) I` from scratch, raising the jitter until the Cholesky
+    /// factorisation succeeds: O(N³).
+    fn refactor(&mut self) {
+        let n = self.len();
+        let k = self.gram();
+        let mut jitter = self.jitter;
+        for _ in 0..MAX_JITTER_TRIES {
+            let mut m = k.clone();
+            for i in 0..n {
+                m[(i, i)] += self.noise_var + jitter;
+            }
+            if let Some(ch) = m.cholesky() {
+                let l = ch.l();
+                if l.diagonal().iter().all(|d| d.is_finite() && *d > 0.0) {
+                    let l_inv = l
+                        .solve_lower_triangular(&DMatrix::identity(n, n))
+                        .expect("a Cholesky factor with a positive diagonal is invertible");
+                    self.precision = l_inv.tr_mul(&l_inv);
+                    self.alpha = &self.precision * &self.t;
+                    self.chol = l;
+                    self.chol_inv = l_inv;
+                    self.jitter = jitter;
+                    return;
+                }
+            }
+            jitter = if jitter == 0.0 {
+                1e-10 * self.signal_var.max(self.noise_var)
+            } else {
+                jitter * 10.0
+            };
+        }
+        // Only reachable when the inputs themselves are broken: the caller checks they are
+        // finite, and with σ_s² > 0 the matrix is positive definite.
+        unreachable!("K + σ_s² I could not be factorised even with jitter {jitter}");
+    }
+
+    /// μ, σ² and their gradients at one input point.
+    pub fn probe_x(&self, x: &[f64]) -> Probe {
+        self.probe(std::slice::from_ref(&self.scale(x)))
+            .pop()
+            .expect("one probe per point")
+    }
+
+    /// μ and σ (the latent standard deviation) at an input point.
+    pub fn predict(&self, x: &[f64]) -> (f64, f64) {
+        let p = self.probe_x(x);
+        (p.mean, p.std())
+    }
+
+    /// μ, σ² and their gradients at many scaled points, evaluated in parallel chunks; each chunk
+    /// is one matrix product with the precision matrix.
+    pub fn probe(&self, zs: &[DVector<f64>]) -> Vec<Probe> {
+        zs.par_chunks(PROBE_CHUNK)
+            .flat_map_iter(|chunk| self.probe_chunk(chunk))
+            .collect()
+    }
+
+    fn probe_chunk(&self, zs: &[DVector<f64>]) -> Vec<Probe> {
+        let n = self.len();
+        let d = self.dim();
+        if n == 0 {
+            return zs
+                .iter()
+                .map(|_| Probe {
+                    mean: 0.0,
+                    var: self.signal_var,
+                    grad_mean: DVector::zeros(d),
+                    grad_var: DVector::zeros(d),
+                })
+                .collect();
+        }
+        // Kernel vectors of the chunk's points, one column per point.
+        let mut kx = DMatrix::zeros(n, zs.len());
+        for (s, z) in zs.iter().enumerate() {
+            for j in 0..n {
+                let mut sq = 0.0;
+                for i in 0..d {
+                    let diff = z[i] - self.z[(i, j)];
+                    sq += diff * diff;
+                }
+                kx[(j, s)] = self.signal_var * (-0.5 * sq).exp();
+            }
+        }
+        let beta = &self.precision * &kx;
+        zs.iter()
+            .enumerate()
+            .map(|(s, z)| {
+                let k = kx.column(s);
+                let b = beta.column(s);
+                let mean = k.dot(&self.alpha);
+                let var = (self.signal_var - k.dot(&b)).max(0.0);
+                // ∂k_j/∂z = k_j (z_j − z): weight the stored inputs, subtract the point.
+                let wm = k.component_mul(&self.alpha);
+                let wv = k.component_mul(&b);
+                let grad_mean = &self.z * &wm - z * wm.sum();
+                let grad_var = (&self.z * &wv - z * wv.sum()) * -2.0;
+                Probe {
+                    mean,
+                    var,
+                    grad_mean,
+                    grad_var,
+                }
+            })
+            .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    /// μ and σ² straight from the textbook formulas with a dense inverse.
+    fn dense(
+        xs: &[Vec<f64>],
+        ts: &[f64],
+        widths: &[f64],
+        sa: f64,
+        sn: f64,
+        x: &[f64],
+    ) -> (f64, f64) {
+        let k = |a: &[f64], b: &[f64]| {
+            let q: f64 = a
+                .iter()
+                .zip(b)
+                .zip(widths)
+                .map(|((a, b), w)| ((a - b) / w).powi(2))
+                .sum();
+            sa * sa * (-0.5 * q).exp()
+        };
+        let n = xs.len();
+        let mut m = DMatrix::from_fn(n, n, |i, j| k(&xs[i], &xs[j]));
+        for i in 0..n {
+            m[(i, i)] += sn * sn;
+        }
+        let inv = m.try_inverse().unwrap();
+        let kv = DVector::from_fn(n, |j, _| k(x, &xs[j]));
+        let t = DVector::from_column_slice(ts);
+        let mean = kv.dot(&(&inv * &t));
+        let var = k(x, x) - kv.dot(&(&inv * &kv));
+        (mean, var)
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 48, rng_seed: proptest::test_runner::RngSeed::Fixed(7), ..ProptestConfig::default() })]
+
+        #[test]
+        fn incremental_posterior_matches_dense_computation(
+            d in 1usize..4,
+            n in 1usize..30,
+            seed in any::<u64>(),
+        ) {
+            use rand::{Rng, SeedableRng};
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+            let widths: Vec<f64> = (0..d).map(|_| rng.random_range(0.05..0.5)).collect();
+            let xs: Vec<Vec<f64>> = (0..n).map(|_| (0..d).map(|_| rng.random::<f64>()).collect()).collect();
+            let ts: Vec<f64> = (0..n).map(|_| rng.random::<f64>()).collect();
+            let mut gp = Gp::new(0.75, 0.1, widths.clone());
+            for (x, t) in xs.iter().zip(&ts) {
+                gp.push(x, *t);
+            }
+            let batch = Gp::with_data(0.75, 0.1, widths.clone(), xs.iter().map(|x| x.as_slice()).zip(ts.iter().copied()));
+            for _ in 0..5 {
+                let x: Vec<f64> = (0..d).map(|_| rng.random::<f64>()).collect();
+                let (m, v) = dense(&xs, &ts, &widths, 0.75, 0.1, &x);
+                let p = gp.probe_x(&x);
+                prop_assert!((p.mean - m).abs() < 1e-8, "mean {} vs {}", p.mean, m);
+                prop_assert!((p.var - v.max(0.0)).abs() < 1e-8, "var {} vs {}", p.var, v);
+                prop_assert!(p.var >= 0.0);
+                let q = batch.probe_x(&x);
+                prop_assert!((q.mean - m).abs() < 1e-8 && (q.var - v.max(0.0)).abs() < 1e-8);
+            }
+        }
+
+        #[test]
+        fn gradients_match_finite_differences(seed in any::<u64>()) {
+            use rand::{Rng, SeedableRng};
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+            let d = 3;
+            let widths = vec![0.3, 0.2, 0.4];
+            let mut gp = Gp::new(0.75, 0.1, widths);
+            for _ in 0..12 {
+                let x: Vec<f64> = (0..d).map(|_| rng.random::<f64>()).collect();
+                gp.push(&x, rng.random::<f64>());
+            }
+            let z = DVector::from_fn(d, |_, _| rng.random::<f64>() * 3.0);
+            let p = gp.probe(std::slice::from_ref(&z)).pop().unwrap();
+            let h = 1e-6;
+            for i in 0..d {
+                let mut zp = z.clone();
+                zp[i] += h;
+                let mut zm = z.clone();
+                zm[i] -= h;
+                let pp = gp.probe(&[zp, zm]);
+                let gm = (pp[0].mean - pp[1].mean) / (2.0 * h);
+                let gv = (pp[0].var - pp[1].var) / (2.0 * h);
+                prop_assert!((gm - p.grad_mean[i]).abs() < 1e-6);
+                prop_assert!((gv - p.grad_var[i]).abs() < 1e-6);
+            }
+        }
+    }
+
+    #[test]
+    fn empty_model_returns_the_prior() {
+        let gp = Gp::new(0.75, 0.1, vec![0.1, 0.1]);
+        let (m, s) = gp.predict(&[0.3, 0.4]);
+        assert_eq!(m, 0.0);
+        assert!((s - 0.75).abs() < 1e-12);
+    }
+
+    #[test]
+    fn repeated_identical_inputs_never_give_nan_or_negative_variance() {
+        let mut gp = Gp::new(0.75, 1e-4, vec![0.1]);
+        for i in 0..200 {
+            gp.push(&[0.5], if i % 2 == 0 { 1.0 } else { 0.0 });
+        }
+        let p = gp.probe_x(&[0.5]);
+        assert!(p.mean.is_finite() && p.var.is_finite() && p.var >= 0.0);
+        assert!((p.mean - 0.5).abs() < 0.01);
+    }
+}

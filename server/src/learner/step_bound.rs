@@ -1,0 +1,119 @@
+//! Local upper bounds on the merit's second derivative, which make the step of Eq. (2) safe.
+//!
+//! All bounds are along a unit direction in scaled coordinates (`z_i = x_i / width_i`), where
+//! the kernel is `σ_a² exp(−½‖z − z_j‖²)`, and hold for every point within `reach` of the
+//! current point.
+//!
+//! **The mean.** Along a unit direction e, with `r = z − z_j` and `a = eᵀr`, one kernel term
+//! has `∂²k/∂t² = (a² − 1) k`. Since `0 ≤ a² ≤ ρ² = ‖r‖²`,
+//! `|∂²k/∂t²| ≤ σ_a² max(1, ρ² − 1) exp(−ρ²/2)`. This is tighter than the paper's
+//! `σ_a² exp(−ρ²/6)`, which is also valid in scaled coordinates (in input coordinates both need
+//! the factor `eᵀWe` that the paper omits: here it is 1). Summing over terms with weights `|α_j|`
+//! bounds `|μ''|` (the superposition of Section 2.4). A second, global bound comes from the
+//! RKHS: `μ = Σ α_j k(·, z_j)` has norm `‖μ‖² = αᵀKα`, and `|μ''| ≤ ‖μ‖ √(∂⁴k(0)) = √3 σ_a ‖μ‖`.
+//! The smaller of the two is used.
+//!
+//! **The standard deviation.** The posterior is a GP whose covariance is dominated by the
+//! prior's, so along e the posterior variances of f, f′ and f″ are at most σ_a², σ_a² and 3σ_a².
+//! With `σ = √v`, `σ″ = (Cov[f″, f] + Var[f′])/σ − Cov[f′, f]²/σ³`. By Cauchy–Schwarz
+//! `|Cov[f″, f]| ≤ √3 σ_a σ` and `0 ≤ Var[f′]/σ − Cov[f′, f]²/σ³ ≤ σ_a²/σ`, hence
+//! `|σ″| ≤ √3 σ_a + σ_a²/σ`. This keeps the negative term of σ″ that the paper's
+//! `q(σ²)/√p(σ²)` drops. The same argument gives `|σ′| ≤ σ_a`, so within `reach` of a point
+//! with standard deviation σ₀ the standard deviation stays above `σ₀ − σ_a·reach`; the search
+//! limits its reach to `σ₀ / (2σ_a)` so that the lower bound p(σ) is at least σ₀/2.
+
+/// `max(1, s − 1) exp(−s/2)` for `s = ρ²`: the kernel curvature profile.
+fn curvature_profile(s: f64) -> f64 {
+    (s - 1.0).max(1.0) * (-0.5 * s).exp()
+}
+
+/// Upper bound on `|∂²k/∂t²| / σ_a²` of one kernel term, along any unit direction, over every
+/// point within `reach` of a point at distance `rho` from the term's centre.
+pub fn kernel_curvature_bound(rho: f64, reach: f64) -> f64 {
+    let s_lo = (rho - reach).max(0.0).powi(2);
+    let s_hi = (rho + reach).powi(2);
+    // The profile falls on [0, 2], rises on [2, 3] and falls after 3: its supremum over
+    // [s_lo, s_hi] is at s_lo or at the local peak s = 3 clamped into the interval.
+    curvature_profile(s_lo).max(curvature_profile(3.0f64.clamp(s_lo, s_hi)))
+}
+
+/// Upper bound on |μ''| along any unit direction within `reach` of a point whose distances to
+/// the stored inputs are `rhos`, given the weights α and the RKHS norm ‖μ‖.
+pub fn mean_curvature_bound(
+    signal_var: f64,
+    alpha: &[f64],
+    rhos: &[f64],
+    reach: f64,
+    rkhs_norm: f64,
+) -> f64 {
+    let local: f64 = alpha
+        .iter()
+        .zip(rhos)
+        .map(|(a, &rho)| a.abs() * kernel_curvature_bound(rho, reach))
+        .sum::<f64>()
+        * signal_var;
+    let global = 3f64.sqrt() * signal_var.sqrt() * rkhs_norm;
+    local.min(global)
+}
+
+/// Upper bound on |σ''| along any unit direction where σ stays at or above `std_floor > 0`.
+pub fn std_curvature_bound(signal_std: f64, std_floor: f64) -> f64 {
+    3f64.sqrt() * signal_std + signal_std * signal_std / std_floor
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn kernel_bound_dominates_the_true_second_derivative() {
+        // In 2-D, sample directions and offsets; the true second derivative along e is
+        // ((eᵀr)² − 1) exp(−‖r‖²/2).
+        for i in 0..200 {
+            let angle = i as f64 * 0.37;
+            let e = [angle.cos(), angle.sin()];
+            for j in 0..60 {
+                let r = [j as f64 * 0.07 - 0.3, (j as f64 * 0.13).sin() * 2.0];
+                let rho = (r[0] * r[0] + r[1] * r[1]).sqrt();
+                let a = e[0] * r[0] + e[1] * r[1];
+                let truth = ((a * a - 1.0) * (-0.5 * rho * rho).exp()).abs();
+                assert!(truth <= kernel_curvature_bound(rho, 0.0) + 1e-12);
+                // The paper's bound, valid in scaled coordinates.
+                assert!(truth <= (-rho * rho / 6.0).exp() + 1e-12);
+            }
+        }
+    }
+
+    #[test]
+    fn reach_only_loosens_the_kernel_bound() {
+        for k in 0..100 {
+            let rho = k as f64 * 0.05;
+            let tight = kernel_curvature_bound(rho, 0.0);
+            assert!(kernel_curvature_bound(rho, 0.3) >= tight);
+            // Every point of the region is covered.
+            for m in 0..=10 {
+                let r = (rho - 0.3 + 0.06 * m as f64).max(0.0);
+                assert!(kernel_curvature_bound(r, 0.0) <= kernel_curvature_bound(rho, 0.3) + 1e-15);
+            }
+        }
+    }
+
+    #[test]
+    fn std_bound_dominates_a_numerical_second_derivative() {
+        use crate::learner::gp::Gp;
+        let mut gp = Gp::new(0.75, 0.1, vec![1.0]);
+        for (x, r) in [(0.0, 0.5), (0.3, 0.1), (1.1, 0.9), (1.15, 0.8)] {
+            gp.push(&[x], r);
+        }
+        let h = 1e-4;
+        for i in 0..400 {
+            let x = -1.0 + i as f64 * 0.01;
+            let s = |x: f64| gp.predict(&[x]).1;
+            let second = (s(x + h) - 2.0 * s(x) + s(x - h)) / (h * h);
+            assert!(
+                second.abs() <= std_curvature_bound(0.75, s(x)) + 1e-3,
+                "x = {x}"
+            );
+        }
+    }
+}

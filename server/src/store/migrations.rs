@@ -1,0 +1,45 @@
+//! Versioned schema migrations, tracked in SQLite's `user_version`.
+
+use super::StoreError;
+
+/// The migrations, in order: entry i takes the schema from version i to i + 1.
+const MIGRATIONS: &[&str] = &[
+    // 1: learners and their observations.
+    "CREATE TABLE learners (
+        id          TEXT PRIMARY KEY,
+        created_at  TEXT NOT NULL,
+        bounds      TEXT NOT NULL,
+        params      TEXT NOT NULL,
+        fit_widths  INTEGER NOT NULL
+    );
+    CREATE TABLE observations (
+        learner_id  TEXT NOT NULL REFERENCES learners(id) ON DELETE CASCADE,
+        seq         INTEGER NOT NULL,
+        x           TEXT NOT NULL,
+        reward      REAL NOT NULL,
+        source      TEXT NOT NULL CHECK (source IN ('prior', 'trial')),
+        created_at  TEXT NOT NULL,
+        PRIMARY KEY (learner_id, seq)
+    );",
+];
+
+/// Newest schema version this build knows.
+pub const SCHEMA_VERSION: i64 = MIGRATIONS.len() as i64;
+
+/// Applies every migration the database has not seen, each in its own transaction.
+pub fn migrate(conn: &mut rusqlite::Connection) -> Result<(), StoreError> {
+    let current: i64 = conn.pragma_query_value(None, "user_version", |r| r.get(0))?;
+    if current > SCHEMA_VERSION {
+        return Err(StoreError::TooNew {
+            found: current,
+            supported: SCHEMA_VERSION,
+        });
+    }
+    for (i, sql) in MIGRATIONS.iter().enumerate().skip(current as usize) {
+        let tx = conn.transaction()?;
+        tx.execute_batch(sql)?;
+        tx.pragma_update(None, "user_version", (i + 1) as i64)?;
+        tx.commit()?;
+    }
+    Ok(())
+}
