@@ -1,1 +1,124 @@
 //! Helpers for black-box tests of the GraspLab HTTP API: start the real binary on a free port.
+
+use serde_json::Value;
+use std::io::{BufRead, BufReader};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::Duration;
+
+/// The `grasplab` binary under test: `$GRASPLAB_BIN`, or the one cargo built beside this test.
+pub fn binary() -> PathBuf {
+    if let Some(p) = std::env::var_os("GRASPLAB_BIN") {
+        return p.into();
+    }
+    // Test executables live in target/<profile>/deps; the binary in target/<profile>.
+    let exe = std::env::current_exe().expect("test executable path");
+    let dir = exe
+        .parent()
+        .and_then(Path::parent)
+        .expect("target/<profile>");
+    let bin = dir.join(format!("grasplab{}", std::env::consts::EXE_SUFFIX));
+    assert!(
+        bin.exists(),
+        "{} is missing: run `cargo test --workspace`",
+        bin.display()
+    );
+    bin
+}
+
+/// A running server process on a free loopback port, killed when dropped.
+pub struct Server {
+    child: Child,
+    /// Base URL, e.g. `http://127.0.0.1:40123`.
+    pub url: String,
+    agent: ureq::Agent,
+}
+
+impl Server {
+    /// Starts `grasplab serve` on port 0 with `data_dir` and waits for its listening line.
+    pub fn start(data_dir: &Path) -> Self {
+        let mut child = Command::new(binary())
+            .args(["serve", "--addr", "127.0.0.1:0", "--data-dir"])
+            .arg(data_dir)
+            .env("RUST_LOG", "warn")
+            .stdout(Stdio::piped())
+            .stderr(Stdio::inherit())
+            .spawn()
+            .expect("start grasplab");
+        let stdout = child.stdout.take().expect("piped stdout");
+        let mut line = String::new();
+        BufReader::new(stdout)
+            .read_line(&mut line)
+            .expect("read listening line");
+        let url = line
+            .trim()
+            .strip_prefix("grasplab listening on ")
+            .unwrap_or_else(|| panic!("unexpected first line {line:?}"))
+            .to_owned();
+        let agent: ureq::Agent = ureq::Agent::config_builder()
+            .http_status_as_error(false)
+            .timeout_global(Some(Duration::from_secs(60)))
+            .build()
+            .into();
+        Self { child, url, agent }
+    }
+
+    /// Kills the process with SIGKILL (no clean shutdown) and waits for it to end.
+    pub fn kill(mut self) {
+        self.child.kill().expect("kill server");
+        self.child.wait().expect("reap server");
+    }
+
+    /// Sends a request with an optional raw body; returns the status and the JSON answer
+    /// (`Null` for an empty answer).
+    pub fn raw(&self, method: &str, path: &str, body: Option<&[u8]>) -> (u16, Value) {
+        let url = format!("{}{}", self.url, path);
+        let res = match (method, body) {
+            ("GET", _) => self.agent.get(&url).call(),
+            ("DELETE", _) => self.agent.delete(&url).call(),
+            ("POST", Some(b)) => self
+                .agent
+                .post(&url)
+                .header("content-type", "application/json")
+                .send(b),
+            ("POST", None) => self.agent.post(&url).send_empty(),
+            _ => panic!("unsupported method {method}"),
+        };
+        let mut res = res.unwrap_or_else(|e| panic!("{method} {path}: {e}"));
+        let status = res.status().as_u16();
+        let text = res
+            .body_mut()
+            .with_config()
+            .limit(64 * 1024 * 1024)
+            .read_to_string()
+            .unwrap_or_default();
+        let value = if text.is_empty() {
+            Value::Null
+        } else {
+            serde_json::from_str(&text).unwrap_or(Value::String(text))
+        };
+        (status, value)
+    }
+
+    /// GET returning status and JSON.
+    pub fn get(&self, path: &str) -> (u16, Value) {
+        self.raw("GET", path, None)
+    }
+
+    /// POST of a JSON value returning status and JSON.
+    pub fn post(&self, path: &str, body: &Value) -> (u16, Value) {
+        self.raw("POST", path, Some(body.to_string().as_bytes()))
+    }
+
+    /// DELETE returning status and JSON.
+    pub fn delete(&self, path: &str) -> (u16, Value) {
+        self.raw("DELETE", path, None)
+    }
+}
+
+impl Drop for Server {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}

@@ -1,4 +1,5 @@
 //! Criterion benchmark of the learner's ask for d = 1 and 6 and N = 50 … 1000 samples.
+#![allow(missing_docs)] // criterion_group! defines undocumented items.
 //!
 //! The samples imitate a learning run: 30 % spread uniformly over the box, 70 % clustered
 //! around two good regions (std 0.05 of the range), rewards from a smooth two-peaked function

@@ -13,7 +13,7 @@ use nalgebra::{DMatrix, DVector};
 use rayon::prelude::*;
 
 /// Number of probe points handled by one parallel task.
-const PROBE_CHUNK: usize = 16;
+const PROBE_CHUNK: usize = 64;
 /// Largest number of jitter increases tried before the model gives up on exactness.
 const MAX_JITTER_TRIES: usize = 12;
 

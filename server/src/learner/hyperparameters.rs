@@ -17,7 +17,9 @@ pub struct WidthFit {
     pub iterations: usize,
     /// Smallest allowed width as a fraction of the range (default: `1e-3`).
     pub min_fraction: f64,
-    /// Largest allowed width as a fraction of the range (default: `10`).
+    /// Largest allowed width as a fraction of the range (default: `1`: wider kernels are not
+    /// identifiable from data inside the box, and few demonstrations otherwise drive the
+    /// likelihood to ever wider kernels).
     pub max_fraction: f64,
 }
 
@@ -27,7 +29,7 @@ impl Default for WidthFit {
             start_fractions: vec![0.05, 0.15, 0.4],
             iterations: 60,
             min_fraction: 1e-3,
-            max_fraction: 10.0,
+            max_fraction: 1.0,
         }
     }
 }

@@ -3,14 +3,25 @@
 //! Each step moves along the projected merit gradient by `s = g / u` (Eq. 2), where u bounds
 //! the merit's second derivative within the step's reach ([`super::step_bound`]), so the merit
 //! cannot fall; steps are at most `max_step` long and stop at the action bounds. Because the
-//! bound is loose where many kernel terms overlap, the search also tries the step stretched by a
-//! factor λ (doubling while it pays, up to `max_stretch`) and keeps it only when the merit gained
-//! at least what the guaranteed step would have gained; otherwise it takes the guaranteed step.
-//! Every accepted move therefore raises the merit, and a step that rounding made worse is
+//! bound is loose where many kernel terms overlap, the search first tries a longer step along
+//! the same direction — the secant (quasi-Newton) step from the change of the gradient over the
+//! last move, or, before there is one, a step stretched by a doubling factor — at most
+//! `max_stretch` times the guaranteed one. It keeps the longer step only when the merit gained
+//! at least what the guaranteed step promises; otherwise it takes the guaranteed step. Every
+//! accepted move therefore raises the merit, and a guaranteed step that rounding made worse is
 //! halved rather than taken.
 //!
+//! A zero gradient does not make a maximum: a start placed exactly on a lone sample sits at a
+//! minimum of σ, where the gradient vanishes by symmetry. When a start's gradient vanishes the
+//! search probes the points `escape_probe` kernel widths away along each axis and moves to the
+//! best of them if it has a higher merit (a few times at most), so that what it reports are
+//! local maxima, not saddles or minima.
+//!
 //! All starts advance together: each round evaluates every active start's proposal in one
-//! batch, which the GP computes as parallel matrix products.
+//! batch, which the GP computes as parallel matrix products. Starts that arrive in the same
+//! `join_radius` cell as another start with a higher merit join it: from (nearly) the same
+//! point they would follow (nearly) the same path, so each start still ends at a maximum its
+//! ascent reaches, without the work being done twice.
 
 use super::bounds::Bounds;
 use super::gp::{Gp, Probe};
@@ -119,14 +130,44 @@ impl ScaledBox {
 /// The state of one start's ascent.
 struct Ascent {
     at: MeritPoint,
-    /// Stretch factor of the next proposal (1: the guaranteed step; below 1: halving after a
-    /// rounding failure of the guaranteed step).
+    /// Stretch factor of a long step when there is no secant estimate (doubles while it pays).
     stretch: f64,
+    /// The next proposal is the guaranteed step (after a long step failed).
+    fallback: bool,
+    /// Factor on the guaranteed step: 1, halved after a rounding failure.
+    shrink: f64,
     iterations: usize,
     done: bool,
     converged: bool,
-    /// The pending proposal: where, and the merit gain the guaranteed step promises.
-    proposal: Option<(DVector<f64>, f64)>,
+    /// Position and gradient before the last accepted move.
+    previous: Option<(DVector<f64>, DVector<f64>)>,
+    /// Probing moves left for escaping stationary points that are not maxima.
+    escapes_left: usize,
+    /// The pending proposal.
+    proposal: Option<Proposal>,
+    /// The start this one joined when they met.
+    joined: Option<usize>,
+}
+
+/// What an ascent wants evaluated next.
+enum Proposal {
+    /// A step, with the merit gain the guaranteed step promises.
+    Step {
+        z: DVector<f64>,
+        promised: f64,
+        long: bool,
+    },
+    /// Probes around a stationary point.
+    Escape { zs: Vec<DVector<f64>> },
+}
+
+impl Proposal {
+    fn points(&self) -> Vec<DVector<f64>> {
+        match self {
+            Self::Step { z, .. } => vec![z.clone()],
+            Self::Escape { zs } => zs.clone(),
+        }
+    }
 }
 
 /// Shared quantities of one search.
@@ -154,22 +195,39 @@ impl Context<'_> {
         let g = self.bx.project(&a.at.z, &a.at.grad);
         let g_norm = g.norm();
         if g_norm <= p.gradient_tolerance {
-            a.done = true;
-            a.converged = true;
+            let zs = self.escape_probes(&a.at.z);
+            // Only a start that never moved can sit on a minimum or saddle: an ascent that
+            // climbed to a stationary point found a maximum in practice.
+            if a.escapes_left == 0 || zs.is_empty() || a.previous.is_some() {
+                a.done = true;
+                a.converged = true;
+            } else {
+                a.proposal = Some(Proposal::Escape { zs });
+            }
             return;
         }
-        if a.iterations >= p.max_iterations || a.stretch < 1e-9 {
+        // A guaranteed step shrunk ten times failed to rounding: the merit is flat to machine
+        // precision here.
+        if a.iterations >= p.max_iterations || a.shrink < 1e-3 {
             a.done = true;
             return;
         }
-        let e = &g / g_norm;
         let kappa = p.exploration;
         let mut reach = p.max_step;
         if kappa > 0.0 {
             reach = reach.min(a.at.std / (2.0 * self.signal_std));
         }
         let z_in = self.gp.scaled_inputs();
-        let rhos: Vec<f64> = z_in.column_iter().map(|zj| (zj - &a.at.z).norm()).collect();
+        let rhos: Vec<f64> = z_in
+            .column_iter()
+            .map(|zj| {
+                zj.iter()
+                    .zip(a.at.z.iter())
+                    .map(|(p, q)| (p - q) * (p - q))
+                    .sum::<f64>()
+                    .sqrt()
+            })
+            .collect();
         let u_mean = mean_curvature_bound(
             self.gp.signal_var(),
             self.gp.alpha().as_slice(),
@@ -182,19 +240,51 @@ impl Context<'_> {
         } else {
             0.0
         };
+        let e = &g / g_norm;
         let u = (u_mean + u_std).max(1e-300);
         let travel = self.bx.max_travel(&a.at.z, &e);
         let t_safe = (g_norm / u).min(reach).min(travel);
         // Eq. (2)'s guaranteed gain along the step: ∫ (g − u t) dt.
         let promised = g_norm * t_safe - 0.5 * u * t_safe * t_safe;
-        let t = (a.stretch * t_safe).min(travel);
+        let t = if a.fallback {
+            a.shrink * t_safe
+        } else {
+            // The secant estimate of the curvature along the last move, when it is concave.
+            let secant = a.previous.as_ref().and_then(|(z0, g0)| {
+                let dz = &a.at.z - z0;
+                let c = -(&a.at.grad - g0).dot(&dz) / dz.norm_squared();
+                (c.is_finite() && c > 0.0).then(|| g_norm / c)
+            });
+            secant
+                .unwrap_or(a.stretch * t_safe)
+                .clamp(t_safe, p.max_stretch * t_safe)
+                .min(travel)
+        };
+        let long = !a.fallback && t > t_safe * (1.0 + 1e-9);
         if t <= 0.0 {
             a.done = true;
             return;
         }
         let mut z = &a.at.z + &e * t;
         self.bx.clamp(&mut z);
-        a.proposal = Some((z, promised));
+        a.proposal = Some(Proposal::Step { z, promised, long });
+    }
+
+    /// The points `escape_probe` away from `z` along each axis, inside the box.
+    fn escape_probes(&self, z: &DVector<f64>) -> Vec<DVector<f64>> {
+        let h = self.params.escape_probe;
+        let mut out = Vec::new();
+        for i in 0..z.len() {
+            for sign in [-1.0, 1.0] {
+                let mut q = z.clone();
+                q[i] += sign * h;
+                self.bx.clamp(&mut q);
+                if q[i] != z[i] {
+                    out.push(q);
+                }
+            }
+        }
+        out
     }
 }
 
@@ -234,11 +324,16 @@ pub fn find_maxima(
         .into_iter()
         .map(|at| Ascent {
             at,
-            stretch: 1.0,
+            stretch: 2.0,
+            fallback: false,
+            shrink: 1.0,
             iterations: 0,
             done: false,
             converged: false,
+            previous: None,
+            escapes_left: params.max_escapes,
             proposal: None,
+            joined: None,
         })
         .collect();
 
@@ -256,52 +351,121 @@ pub fn find_maxima(
         if active.is_empty() {
             break;
         }
-        let zs: Vec<DVector<f64>> = active
-            .iter()
-            .map(|&i| {
-                ascents[i]
-                    .proposal
-                    .as_ref()
-                    .expect("active has a proposal")
-                    .0
-                    .clone()
-            })
-            .collect();
+        let mut zs: Vec<DVector<f64>> = Vec::new();
+        let mut spans = Vec::with_capacity(active.len());
+        for &i in &active {
+            let pts = ascents[i]
+                .proposal
+                .as_ref()
+                .expect("active has a proposal")
+                .points();
+            spans.push((zs.len(), pts.len()));
+            zs.extend(pts);
+        }
         stats.evaluations += zs.len();
-        for (&i, candidate) in active.iter().zip(ctx.probe(zs)) {
+        let mut results: Vec<Option<MeritPoint>> = ctx.probe(zs).into_iter().map(Some).collect();
+        for (&i, &(from, count)) in active.iter().zip(&spans) {
             let a = &mut ascents[i];
-            let (_, promised) = a.proposal.take().expect("active has a proposal");
-            a.iterations += 1;
-            let gain = candidate.merit - a.at.merit;
-            let accept = if a.stretch > 1.0 {
-                gain >= promised
-            } else {
-                gain >= 0.0
-            };
-            if accept {
-                a.at = candidate;
-                stats.steps += 1;
-                a.stretch = (a.stretch.max(1.0) * 2.0).min(params.max_stretch);
-            } else if a.stretch > 1.0 {
-                a.stretch = 1.0;
-            } else {
-                a.stretch *= 0.5;
+            let candidates = results[from..from + count]
+                .iter_mut()
+                .map(|c| c.take().expect("each result used once"));
+            match a.proposal.take().expect("active has a proposal") {
+                Proposal::Step { promised, long, .. } => {
+                    let candidate = candidates.into_iter().next().expect("one point per step");
+                    a.iterations += 1;
+                    let gain = candidate.merit - a.at.merit;
+                    let accept = if long { gain >= promised } else { gain >= 0.0 };
+                    if accept {
+                        let old = std::mem::replace(&mut a.at, candidate);
+                        a.previous = Some((old.z, old.grad));
+                        stats.steps += 1;
+                        if long {
+                            a.stretch = (a.stretch * 2.0).min(params.max_stretch);
+                        }
+                        a.fallback = false;
+                        a.shrink = 1.0;
+                    } else if long {
+                        a.stretch = (a.stretch * 0.5).max(2.0);
+                        a.fallback = true;
+                    } else {
+                        a.shrink *= 0.5;
+                    }
+                }
+                Proposal::Escape { .. } => {
+                    a.escapes_left -= 1;
+                    let best = candidates.max_by(|p, q| p.merit.total_cmp(&q.merit));
+                    match best {
+                        Some(b) if b.merit > a.at.merit => {
+                            a.at = b;
+                            a.previous = None;
+                            a.fallback = false;
+                            stats.steps += 1;
+                        }
+                        _ => {
+                            a.done = true;
+                            a.converged = true;
+                        }
+                    }
+                }
             }
         }
+        join_met_starts(&mut ascents, params.join_radius);
     }
 
-    let found: Vec<Maximum> = ascents
-        .into_iter()
-        .map(|a| Maximum {
-            x: gp.unscale(&a.at.z),
-            mean: a.at.mean,
-            std: a.at.std,
-            merit: a.at.merit,
-            converged: a.converged,
-            starts: 1,
+    let found: Vec<Maximum> = (0..ascents.len())
+        .map(|i| {
+            let mut k = i;
+            while let Some(j) = ascents[k].joined {
+                k = j;
+            }
+            let a = &ascents[k];
+            Maximum {
+                x: gp.unscale(&a.at.z),
+                mean: a.at.mean,
+                std: a.at.std,
+                merit: a.at.merit,
+                converged: a.converged,
+                starts: 1,
+            }
         })
         .collect();
     (merge(gp, found, params.merge_radius), stats)
+}
+
+/// Lets every running start that shares a `radius` cell with a start of higher merit (ties: the
+/// lower index) join it. The order makes joins acyclic.
+fn join_met_starts(ascents: &mut [Ascent], radius: f64) {
+    let cell =
+        |z: &DVector<f64>| -> Vec<i64> { z.iter().map(|v| (v / radius).floor() as i64).collect() };
+    let mut leader: std::collections::HashMap<Vec<i64>, usize> = std::collections::HashMap::new();
+    for (i, a) in ascents.iter().enumerate() {
+        if a.joined.is_some() {
+            continue;
+        }
+        let better = |j: usize| {
+            let b = &ascents[j];
+            b.at.merit > a.at.merit || (b.at.merit == a.at.merit && j < i)
+        };
+        leader
+            .entry(cell(&a.at.z))
+            .and_modify(|j| {
+                if !better(*j) {
+                    *j = i;
+                }
+            })
+            .or_insert(i);
+    }
+    for (i, a) in ascents.iter_mut().enumerate() {
+        if a.done || a.joined.is_some() {
+            continue;
+        }
+        if let Some(&j) = leader.get(&cell(&a.at.z))
+            && j != i
+        {
+            a.joined = Some(j);
+            a.done = true;
+        }
+    }
 }
 
 /// Merges maxima closer than `radius` (in kernel widths), keeping the one with the best merit.
@@ -414,6 +578,19 @@ mod tests {
                 prop_assert!(bounds.check_point("x", &a.x).is_ok());
             }
         }
+    }
+
+    #[test]
+    fn a_lone_sample_is_not_reported_as_a_maximum() {
+        // At a lone sample the merit gradient vanishes, but σ has a minimum there: the search
+        // must leave it.
+        let bounds = Bounds::new(vec![[0.0, 1.0]]).unwrap();
+        let mut gp = Gp::new(0.75, 0.1, vec![0.1]);
+        gp.push(&[0.5], 0.85);
+        let (maxima, _) = find_maxima(&gp, &bounds, &[vec![0.5]], &SearchParams::default());
+        assert!((maxima[0].x[0] - 0.5).abs() > 0.01, "{:?}", maxima[0]);
+        let (m, s) = gp.predict(&[0.5]);
+        assert!(maxima[0].merit > m + s);
     }
 
     #[test]

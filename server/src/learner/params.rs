@@ -30,12 +30,22 @@ pub struct SearchParams {
     /// stretched step keeps raising the merit (default: `256`; `1` gives the paper's plain rule).
     pub max_stretch: f64,
     /// A start has converged when the projected merit gradient is below this
-    /// (default: `1e-6` merit per kernel width).
+    /// (default: `1e-4` merit per kernel width: near a maximum whose curvature is c this places
+    /// it within about 1e-4 / c kernel widths, and it stays above the rounding noise of the
+    /// gradient with a thousand samples).
     pub gradient_tolerance: f64,
     /// Cap on the number of steps per start (default: `500`).
     pub max_iterations: usize,
     /// Maxima closer than this are merged into one (default: `0.02` kernel widths).
     pub merge_radius: f64,
+    /// Starts that come closer than this to a start of higher merit join it (default: `0.05`
+    /// kernel widths).
+    pub join_radius: f64,
+    /// Distance of the probes that test whether a stationary point is a maximum
+    /// (default: `0.01` kernel widths).
+    pub escape_probe: f64,
+    /// Most probing moves per start (default: `4`).
+    pub max_escapes: usize,
     /// Weight κ of σ in the merit `μ + κσ` (default: `1`, the paper's merit; GP-UCB uses √β_t).
     pub exploration: f64,
 }
@@ -45,9 +55,12 @@ impl Default for SearchParams {
         Self {
             max_step: 0.5,
             max_stretch: 256.0,
-            gradient_tolerance: 1e-6,
+            gradient_tolerance: 1e-4,
             max_iterations: 500,
             merge_radius: 0.02,
+            join_radius: 0.05,
+            escape_probe: 0.01,
+            max_escapes: 4,
             exploration: 1.0,
         }
     }
@@ -98,6 +111,8 @@ impl LearnerParams {
             1.0,
         )?;
         positive("search.merge_radius", s.merge_radius, 1e-9, 10.0)?;
+        positive("search.join_radius", s.join_radius, 1e-9, 10.0)?;
+        positive("search.escape_probe", s.escape_probe, 1e-9, 10.0)?;
         positive("search.exploration", s.exploration, 0.0, 1e3)?;
         if s.max_iterations == 0 || s.max_iterations > 100_000 {
             return Err(LearnerError::OutOfRange {
