@@ -5,3 +5,4 @@
 
 pub mod learner;
 pub mod perception;
+pub mod scene;

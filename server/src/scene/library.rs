@@ -1,0 +1,435 @@
+//! The scene library: shipped scenes in `scenes/` and uploaded ones under the data directory.
+
+use std::path::{Path, PathBuf};
+
+use serde::Serialize;
+
+use super::name::SceneName;
+use super::validated_scene::{Scene, ValidatedScene};
+use super::warning::SceneError;
+
+/// Where a scene comes from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum SceneSource {
+    /// Shipped with the repository in `scenes/`.
+    Builtin,
+    /// Uploaded and stored under the data directory.
+    Uploaded,
+}
+
+/// One entry of the scene list.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SceneSummary {
+    /// The scene's name (its file name without `.toml`).
+    pub name: String,
+    /// The scene's description, empty when it does not validate.
+    pub description: String,
+    /// Where it comes from.
+    pub source: SceneSource,
+    /// Why it does not validate, if it does not.
+    pub error: Option<String>,
+}
+
+/// Why a library operation failed.
+#[derive(Debug, thiserror::Error)]
+pub enum LibraryError {
+    /// No scene of that name exists.
+    #[error("no scene named {name:?}")]
+    NotFound {
+        /// The requested name.
+        name: String,
+    },
+    /// A scene of that name exists already (uploads never overwrite).
+    #[error("a scene named {name:?} exists already")]
+    AlreadyExists {
+        /// The requested name.
+        name: String,
+    },
+    /// The library has no data directory, so nothing can be uploaded.
+    #[error("the scene library has no data directory")]
+    NoDataDir,
+    /// The scene does not validate.
+    #[error(transparent)]
+    Invalid(#[from] SceneError),
+    /// The file system failed.
+    #[error("{path}: {reason}")]
+    Io {
+        /// The file or directory involved.
+        path: String,
+        /// What the OS reported.
+        reason: String,
+    },
+}
+
+fn io_error(path: &Path, e: std::io::Error) -> LibraryError {
+    LibraryError::Io {
+        path: path.display().to_string(),
+        reason: e.to_string(),
+    }
+}
+
+/// Shipped scenes (read-only) and uploaded scenes in `DATA_DIR/scenes/`.
+#[derive(Debug, Clone)]
+pub struct SceneLibrary {
+    builtin_dir: PathBuf,
+    uploaded_dir: Option<PathBuf>,
+}
+
+impl SceneLibrary {
+    /// A library over `builtin_dir` (the repository's `scenes/`) and, if given, the data directory,
+    /// whose `scenes/` subdirectory holds uploads.
+    pub fn new(builtin_dir: impl Into<PathBuf>, data_dir: Option<&Path>) -> Self {
+        Self {
+            builtin_dir: builtin_dir.into(),
+            uploaded_dir: data_dir.map(|d| d.join("scenes")),
+        }
+    }
+
+    /// The library of the repository this crate was built from (`scenes/` beside `server/`).
+    pub fn shipped() -> Self {
+        Self::new(
+            Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenes"),
+            None,
+        )
+    }
+
+    /// Directories references resolve against, in order: the scene's own directory, the
+    /// shipped scenes, the repository root.
+    fn roots(&self, own_dir: &Path) -> Vec<PathBuf> {
+        let mut roots = vec![own_dir.to_owned()];
+        if own_dir != self.builtin_dir {
+            roots.push(self.builtin_dir.clone());
+        }
+        roots.extend(self.builtin_dir.parent().map(Path::to_owned));
+        roots
+    }
+
+    fn names_in(dir: &Path) -> Vec<SceneName> {
+        let Ok(entries) = std::fs::read_dir(dir) else {
+            return Vec::new();
+        };
+        let mut names: Vec<SceneName> = entries
+            .filter_map(Result::ok)
+            .filter_map(|e| {
+                let file_name = e.file_name().into_string().ok()?;
+                SceneName::new(file_name.strip_suffix(".toml")?).ok()
+            })
+            .collect();
+        names.sort();
+        names
+    }
+
+    /// Every scene name with its source; builtin names shadow uploaded ones.
+    fn entries(&self) -> Vec<(SceneName, SceneSource, PathBuf)> {
+        let mut entries: Vec<_> = Self::names_in(&self.builtin_dir)
+            .into_iter()
+            .map(|n| {
+                let path = self.builtin_dir.join(n.file_name());
+                (n, SceneSource::Builtin, path)
+            })
+            .collect();
+        if let Some(dir) = &self.uploaded_dir {
+            for n in Self::names_in(dir) {
+                if !entries.iter().any(|(m, _, _)| *m == n) {
+                    let path = dir.join(n.file_name());
+                    entries.push((n, SceneSource::Uploaded, path));
+                }
+            }
+        }
+        entries
+    }
+
+    /// Lists all scenes, shipped first, each with its description or validation error.
+    pub fn list(&self) -> Vec<SceneSummary> {
+        self.entries()
+            .into_iter()
+            .map(|(name, source, path)| {
+                let loaded = self.load_path(&path);
+                SceneSummary {
+                    name: name.to_string(),
+                    description: loaded
+                        .as_ref()
+                        .map(|v| v.scene.file().description.clone())
+                        .unwrap_or_default(),
+                    source,
+                    error: loaded.err().map(|e| e.to_string()),
+                }
+            })
+            .collect()
+    }
+
+    fn load_path(&self, path: &Path) -> Result<ValidatedScene, LibraryError> {
+        let text = std::fs::read_to_string(path).map_err(|e| io_error(path, e))?;
+        let dir = path.parent().unwrap_or(Path::new("."));
+        Ok(Scene::from_toml(&text, &self.roots(dir))?)
+    }
+
+    /// Loads and validates the scene called `name`.
+    pub fn load(&self, name: &SceneName) -> Result<ValidatedScene, LibraryError> {
+        let (_, _, path) = self
+            .entries()
+            .into_iter()
+            .find(|(n, _, _)| n == name)
+            .ok_or_else(|| LibraryError::NotFound {
+                name: name.to_string(),
+            })?;
+        self.load_path(&path)
+    }
+
+    /// Validates `text` as it would be stored, without storing it.
+    pub fn validate(&self, text: &str) -> Result<ValidatedScene, SceneError> {
+        let own = self
+            .uploaded_dir
+            .clone()
+            .unwrap_or_else(|| self.builtin_dir.clone());
+        Scene::from_toml(text, &self.roots(&own))
+    }
+
+    /// Validates and stores an uploaded scene as `DATA_DIR/scenes/NAME.toml`. Nothing is written
+    /// when the scene is invalid or the name is taken.
+    pub fn store(&self, name: &SceneName, text: &str) -> Result<ValidatedScene, LibraryError> {
+        let dir = self.uploaded_dir.as_ref().ok_or(LibraryError::NoDataDir)?;
+        if self.entries().iter().any(|(n, _, _)| n == name) {
+            return Err(LibraryError::AlreadyExists {
+                name: name.to_string(),
+            });
+        }
+        let validated = self.validate(text)?;
+        std::fs::create_dir_all(dir).map_err(|e| io_error(dir, e))?;
+        let path = dir.join(name.file_name());
+        // Write to a temporary file and rename, so a crash never leaves half a scene behind.
+        let tmp = dir.join(format!(".{}.tmp", name.file_name()));
+        std::fs::write(&tmp, text).map_err(|e| io_error(&tmp, e))?;
+        std::fs::rename(&tmp, &path).map_err(|e| io_error(&path, e))?;
+        Ok(validated)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const SHIPPED: [&str; 6] = [
+        "paddle",
+        "paddle-clutter",
+        "watering-can",
+        "watering-can-clutter",
+        "wooden-box",
+        "wooden-box-clutter",
+    ];
+
+    fn paddle_text() -> String {
+        std::fs::read_to_string(SceneLibrary::shipped().builtin_dir.join("paddle.toml")).unwrap()
+    }
+
+    fn issues_of(text: &str) -> Vec<String> {
+        match SceneLibrary::shipped().validate(text) {
+            Ok(_) => vec![],
+            Err(SceneError::Parse { field, message }) => vec![format!("{field}: {message}")],
+            Err(SceneError::Invalid { issues }) => issues.iter().map(ToString::to_string).collect(),
+        }
+    }
+
+    #[test]
+    fn every_shipped_scene_parses_and_validates() {
+        let library = SceneLibrary::shipped();
+        let list = library.list();
+        for name in SHIPPED {
+            let entry = list
+                .iter()
+                .find(|s| s.name == name)
+                .unwrap_or_else(|| panic!("{name} not listed"));
+            assert_eq!(entry.error, None, "{name}");
+            let v = library.load(&SceneName::new(name).unwrap()).unwrap();
+            // The demonstrated grasps resolve and parse, with the paper's counts (Section 2.6).
+            let path = v
+                .scene
+                .resolve(v.scene.grasp_demonstrations())
+                .expect("grasps file ships");
+            let grasps =
+                super::super::parse_demonstrated_grasps(&std::fs::read_to_string(path).unwrap())
+                    .unwrap();
+            let expected = match v.scene.target().name() {
+                "paddle" => 25,
+                "watering-can" => 10,
+                _ => 7,
+            };
+            assert_eq!(grasps.len(), expected, "{name}");
+            assert!(
+                grasps
+                    .iter()
+                    .all(|g| v.scene.grasp_space().contains(&g.params)),
+                "{name}"
+            );
+            // Only the files other engineers ship may be missing.
+            for w in &v.warnings {
+                assert!(
+                    w.field == "motion.demonstration" || w.field == "robot.urdf",
+                    "{name}: {w}"
+                );
+            }
+            if name.ends_with("-clutter") {
+                assert!(v.scene.clutter().count() >= 5, "{name}");
+            }
+            // A written-out scene reads back the same.
+            let again = Scene::from_toml(
+                &v.scene.to_toml(),
+                std::slice::from_ref(&library.builtin_dir),
+            )
+            .unwrap();
+            assert_eq!(again.scene.file(), v.scene.file());
+        }
+    }
+
+    #[test]
+    fn broken_scenes_get_errors_naming_the_field() {
+        let text = paddle_text();
+        let cases = [
+            (
+                text.replace("mass = 0.09", "mass = -1.0"),
+                "objects[0].mass: must be > 0",
+            ),
+            (
+                text.replace("radius = 0.075", "radius = 0.0"),
+                "objects[0].parts[0].radius: must be > 0",
+            ),
+            (
+                text.replace("target = \"paddle\"", "target = \"bat\""),
+                "target: \"bat\" names no object",
+            ),
+            (
+                text.replace("name = \"front\"", "name = \"Front Cam\""),
+                "cameras[0].name: camera name contains",
+            ),
+            (
+                text.replace("fov = 0.9\n", "fov = 4.0\n"),
+                "cameras[0].fov: must lie in (0, π)",
+            ),
+            (
+                text.replace("hi = [0.12,", "hi = [-0.3,"),
+                "grasp.hi[0]: must exceed grasp.lo[0]",
+            ),
+            (
+                text.replace("\"grasps/paddle.csv\"", "\"../grasps/paddle.csv\""),
+                "grasp.demonstrations: \"../grasps/paddle.csv\" must be a relative path without '..'",
+            ),
+            (
+                text.replace("\"robots/pa10-barrett.urdf\"", "\"/robots/pa10.urdf\""),
+                "robot.urdf:",
+            ),
+            (
+                text.replace("dropout = 0.1", "dropout = 1.5"),
+                "ecvd.dropout: must lie in [0, 1)",
+            ),
+            (
+                text.replace("spacing = 0.005", "spacing = 0.0"),
+                "ecvd.spacing: must be >= 0.0005",
+            ),
+            (
+                text.replace("mass = 0.09", "mass = \"heavy\""),
+                "objects[0].mass: ",
+            ),
+            (text.replace("mass = 0.09\n", ""), "objects[0]: "),
+            (
+                text.replace("friction = 0.8", "friction = 0.8\ncolour = \"red\""),
+                "objects[0].colour: ",
+            ),
+            (
+                text.replace("shape = \"box\"", "shape = \"cone\""),
+                "objects[0].parts[1].shape: line ",
+            ),
+            (text.replace("[table]", "[table"), ".: line "),
+        ];
+        for (broken, expected) in cases {
+            let issues = issues_of(&broken);
+            assert!(
+                issues.iter().any(|i| i.starts_with(expected)),
+                "expected {expected:?}, got {issues:?}"
+            );
+        }
+        // Several problems are reported together.
+        let two = text
+            .replace("mass = 0.09", "mass = 0.0")
+            .replace("dropout = 0.1", "dropout = -1.0");
+        assert_eq!(issues_of(&two).len(), 2);
+    }
+
+    #[test]
+    fn uploads_are_validated_stored_listed_and_never_overwrite() {
+        let data = tempfile::tempdir().unwrap();
+        let library = SceneLibrary::new(
+            SceneLibrary::shipped().builtin_dir.clone(),
+            Some(data.path()),
+        );
+        let name = SceneName::new("my-paddle").unwrap();
+        let broken = paddle_text().replace("mass = 0.09", "mass = 0.0");
+        assert!(matches!(
+            library.store(&name, &broken),
+            Err(LibraryError::Invalid(_))
+        ));
+        assert!(!data.path().join("scenes/my-paddle.toml").exists());
+        library.store(&name, &paddle_text()).unwrap();
+        assert!(library.list().iter().any(|s| s.name == "my-paddle"
+            && s.source == SceneSource::Uploaded
+            && s.error.is_none()));
+        // Uploaded scenes resolve shipped files (the grasps CSV) too.
+        let loaded = library.load(&name).unwrap();
+        assert!(
+            loaded
+                .scene
+                .resolve(loaded.scene.grasp_demonstrations())
+                .is_some()
+        );
+        assert!(matches!(
+            library.store(&name, &paddle_text()),
+            Err(LibraryError::AlreadyExists { .. })
+        ));
+        let shipped = SceneName::new("paddle").unwrap();
+        assert!(matches!(
+            library.store(&shipped, &paddle_text()),
+            Err(LibraryError::AlreadyExists { .. })
+        ));
+        assert!(matches!(
+            library.load(&SceneName::new("nope").unwrap()),
+            Err(LibraryError::NotFound { .. })
+        ));
+        assert!(matches!(
+            SceneLibrary::shipped().store(&name, &paddle_text()),
+            Err(LibraryError::NoDataDir)
+        ));
+    }
+
+    #[test]
+    fn instances_are_seeded_and_stay_within_the_randomisation() {
+        let v = SceneLibrary::shipped()
+            .load(&SceneName::new("paddle-clutter").unwrap())
+            .unwrap();
+        let scene = v.scene;
+        assert_eq!(scene.instance(3), scene.instance(3));
+        assert_ne!(scene.instance(3), scene.instance(4));
+        let nominal = scene.nominal_instance().world_from_target();
+        for seed in 0..20 {
+            let placed = scene.instance(seed).world_from_target();
+            let offset = placed.translation.vector - nominal.translation.vector;
+            assert!(
+                offset.x.abs() <= 0.03 + 1e-12
+                    && offset.y.abs() <= 0.03 + 1e-12
+                    && offset.z.abs() < 1e-12
+            );
+            assert!(placed.rotation.angle_to(&nominal.rotation) <= 0.25 + 1e-9);
+        }
+        // Clutter does not move: its randomisation is zero.
+        assert_eq!(
+            scene.instance(5).world_from_objects()[1],
+            scene.nominal_instance().world_from_objects()[1]
+        );
+        let geometry = super::super::SceneGeometry::new(&scene, &scene.instance(1));
+        let json = serde_json::to_value(&geometry).unwrap();
+        assert_eq!(
+            json["objects"].as_array().unwrap().len(),
+            scene.objects().len()
+        );
+        assert_eq!(json["objects"][0]["parts"][0]["shape"]["kind"], "cylinder");
+    }
+}
