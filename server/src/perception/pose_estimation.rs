@@ -114,22 +114,42 @@ pub fn estimate_pose(
     initial_world_from_object: &Isometry3<f64>,
     params: &PoseEstimationParams,
 ) -> Result<PoseEstimate, PoseEstimationError> {
-    let n = params.yaw_hypotheses.max(1);
+    // Coarse phase: every hypothesis runs until its gate has shrunk to the final size, plus a
+    // few iterations; only the best-supported one is refined to convergence.
+    let shrink_steps = (params.final_gate / params.initial_gate).ln() / params.gate_decay.ln();
+    let coarse_iterations = (shrink_steps.max(0.0).ceil() as usize + 3).min(params.max_iterations);
     let mut best: Option<Result<PoseEstimate, PoseEstimationError>> = None;
-    for k in 0..n {
+    for k in 0..params.yaw_hypotheses.max(1) {
         // Offsets 0, +1, -1, +2, -2, ... steps.
         let steps = k.div_ceil(2) as f64 * if k % 2 == 1 { 1.0 } else { -1.0 };
         let yaw = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), steps * params.yaw_step);
         let mut guess = *initial_world_from_object;
         guess.rotation = yaw * guess.rotation;
-        let result = register(model_in_object, scene_in_world, &guess, params);
+        let result = register(
+            model_in_object,
+            scene_in_world,
+            &guess,
+            params.initial_gate,
+            coarse_iterations,
+            params,
+        );
         best = Some(match (best, result) {
             (Some(Ok(b)), Ok(r)) => Ok(if r.support > b.support { r } else { b }),
             (Some(Ok(b)), Err(_)) => Ok(b),
             (_, r) => r,
         });
     }
-    best.expect("at least one hypothesis")
+    let coarse = best.expect("at least one hypothesis")?;
+    let mut fine = register(
+        model_in_object,
+        scene_in_world,
+        &coarse.world_from_object,
+        params.final_gate,
+        params.max_iterations - coarse_iterations,
+        params,
+    )?;
+    fine.iterations += coarse.iterations;
+    Ok(fine)
 }
 
 /// One ICP run from one initial guess.
@@ -137,6 +157,8 @@ fn register(
     model_in_object: &EcvdCloud,
     scene_in_world: &EcvdCloud,
     initial_world_from_object: &Isometry3<f64>,
+    initial_gate: f64,
+    max_iterations: usize,
     params: &PoseEstimationParams,
 ) -> Result<PoseEstimate, PoseEstimationError> {
     let model = model_in_object.ecvds();
@@ -154,12 +176,12 @@ fn register(
         .collect();
     let cos_max_angle = params.max_angle.cos();
     let mut object_from_world = initial_world_from_object.inverse();
-    let mut gate = params.initial_gate;
+    let mut gate = initial_gate;
     let mut grid_gate = f64::NAN;
     let mut grid = NeighbourGrid::new(std::iter::empty(), 1.0);
     let mut matches: Vec<Match> = Vec::new();
     let mut iterations = 0;
-    for iteration in 0..params.max_iterations {
+    for iteration in 0..max_iterations.max(1) {
         iterations = iteration + 1;
         if grid_gate != gate {
             grid = NeighbourGrid::new(model.iter().map(|e| e.position()), gate);
