@@ -4,6 +4,7 @@ use anyhow::Context;
 use clap::{Parser, Subcommand};
 use grasplab::http::{AppState, app};
 use grasplab::lab::Learners;
+use grasplab::scene::SceneLibrary;
 use grasplab::store::Store;
 use std::net::SocketAddr;
 use std::path::PathBuf;
@@ -27,6 +28,9 @@ enum Command {
         /// Directory of the SQLite database and uploads.
         #[arg(long, default_value = "./lab-data")]
         data_dir: PathBuf,
+        /// Directory of the shipped scenes (default: the repository's scenes/).
+        #[arg(long)]
+        scenes_dir: Option<PathBuf>,
     },
 }
 
@@ -39,18 +43,25 @@ fn main() -> anyhow::Result<()> {
         .with_writer(std::io::stderr)
         .init();
     match Cli::parse().command {
-        Command::Serve { addr, data_dir } => serve(addr, data_dir),
+        Command::Serve {
+            addr,
+            data_dir,
+            scenes_dir,
+        } => serve(addr, data_dir, scenes_dir),
     }
 }
 
-fn serve(addr: SocketAddr, data_dir: PathBuf) -> anyhow::Result<()> {
+fn serve(addr: SocketAddr, data_dir: PathBuf, scenes_dir: Option<PathBuf>) -> anyhow::Result<()> {
     let store = Store::open(&data_dir)
         .with_context(|| format!("opening the database in {}", data_dir.display()))?;
     let learners = Learners::load(Arc::new(store)).context("loading the stored learners")?;
     tracing::info!(learners = learners.len(), data_dir = %data_dir.display(), "state loaded");
+    let scenes_dir = scenes_dir
+        .unwrap_or_else(|| std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenes"));
     let state = AppState {
         learners: Arc::new(learners),
         started: std::time::Instant::now(),
+        scenes: Arc::new(SceneLibrary::new(scenes_dir, Some(&data_dir))),
     };
     let runtime = tokio::runtime::Runtime::new().context("starting the async runtime")?;
     runtime.block_on(async move {

@@ -7,10 +7,12 @@ mod error;
 mod health;
 mod json;
 mod learners;
+mod scenes;
 
 pub use error::{ApiError, ErrorBody};
 
 use crate::lab::Learners;
+use crate::scene::SceneLibrary;
 use axum::Router;
 use axum::extract::DefaultBodyLimit;
 use std::sync::Arc;
@@ -29,6 +31,8 @@ pub struct AppState {
     pub learners: Arc<Learners>,
     /// When the server started.
     pub started: Instant,
+    /// Shipped and uploaded scenes.
+    pub scenes: Arc<SceneLibrary>,
 }
 
 #[derive(OpenApi)]
@@ -46,6 +50,9 @@ fn routes() -> OpenApiRouter<AppState> {
         .routes(routes!(learners::ask))
         .routes(routes!(learners::tell))
         .routes(routes!(learners::merit))
+        .routes(routes!(scenes::list_scenes, scenes::create_scene))
+        .routes(routes!(scenes::get_scene))
+        .routes(routes!(scenes::get_ecvd, scenes::upload_ecvd))
 }
 
 /// The OpenAPI document of every route.
@@ -84,6 +91,7 @@ mod tests {
         app(AppState {
             learners: Arc::new(Learners::load(store).unwrap()),
             started: Instant::now(),
+            scenes: Arc::new(SceneLibrary::shipped()),
         })
     }
 

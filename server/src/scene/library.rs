@@ -73,6 +73,7 @@ fn io_error(path: &Path, e: std::io::Error) -> LibraryError {
 #[derive(Debug, Clone)]
 pub struct SceneLibrary {
     builtin_dir: PathBuf,
+    data_dir: Option<PathBuf>,
     uploaded_dir: Option<PathBuf>,
 }
 
@@ -82,6 +83,7 @@ impl SceneLibrary {
     pub fn new(builtin_dir: impl Into<PathBuf>, data_dir: Option<&Path>) -> Self {
         Self {
             builtin_dir: builtin_dir.into(),
+            data_dir: data_dir.map(Path::to_owned),
             uploaded_dir: data_dir.map(|d| d.join("scenes")),
         }
     }
@@ -203,6 +205,37 @@ impl SceneLibrary {
         std::fs::write(&tmp, text).map_err(|e| io_error(&tmp, e))?;
         std::fs::rename(&tmp, &path).map_err(|e| io_error(&path, e))?;
         Ok(validated)
+    }
+}
+
+impl SceneLibrary {
+    /// Stores an uploaded observation file (already checked by the caller, e.g. a PLY cloud)
+    /// of scene `name` as `DATA_DIR/observations/NAME/ID.EXTENSION` and returns the new id.
+    /// `extension` must be a short lowercase word such as `ply`.
+    pub fn store_observation(
+        &self,
+        name: &SceneName,
+        extension: &str,
+        bytes: &[u8],
+    ) -> Result<String, LibraryError> {
+        let data = self.data_dir.as_ref().ok_or(LibraryError::NoDataDir)?;
+        assert!(
+            !extension.is_empty() && extension.chars().all(|c| c.is_ascii_lowercase()),
+            "extension {extension:?} is chosen by the caller, never by a client"
+        );
+        if !self.entries().iter().any(|(n, _, _)| n == name) {
+            return Err(LibraryError::NotFound {
+                name: name.to_string(),
+            });
+        }
+        let dir = data.join("observations").join(name.as_str());
+        std::fs::create_dir_all(&dir).map_err(|e| io_error(&dir, e))?;
+        let id = uuid::Uuid::new_v4().to_string();
+        let tmp = dir.join(format!(".{id}.tmp"));
+        let path = dir.join(format!("{id}.{extension}"));
+        std::fs::write(&tmp, bytes).map_err(|e| io_error(&tmp, e))?;
+        std::fs::rename(&tmp, &path).map_err(|e| io_error(&path, e))?;
+        Ok(id)
     }
 }
 
@@ -397,6 +430,18 @@ mod tests {
         assert!(matches!(
             SceneLibrary::shipped().store(&name, &paddle_text()),
             Err(LibraryError::NoDataDir)
+        ));
+        let id = library
+            .store_observation(&shipped, "ply", b"ply\n")
+            .unwrap();
+        assert!(
+            data.path()
+                .join(format!("observations/paddle/{id}.ply"))
+                .is_file()
+        );
+        assert!(matches!(
+            library.store_observation(&SceneName::new("nope").unwrap(), "ply", b""),
+            Err(LibraryError::NotFound { .. })
         ));
     }
 
