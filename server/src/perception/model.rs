@@ -58,3 +58,50 @@ pub fn object_model(object: &Object, settings: &EcvdSettings) -> EcvdCloud {
     }
     EcvdCloud::new(ecvds)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::super::test_scenes;
+    use super::*;
+
+    #[test]
+    fn the_model_covers_the_paddle_all_around_and_leaves_out_buried_edges() {
+        let scene = test_scenes::shipped("paddle");
+        let model = object_model(scene.target(), scene.ecvd());
+        let parts = Occluders::of_object(scene.target());
+        assert!(
+            model
+                .ecvds()
+                .iter()
+                .all(|e| !parts.buried(&e.position(), 0.002, None))
+        );
+        let on_rim = |e: &&Ecvd, z: f64| {
+            let p = e.position();
+            (p.z - z).abs() < 1e-9 && (p.x.hypot(p.y) - 0.075).abs() < 1e-9
+        };
+        // Both rims, all around except where the handle swallows them.
+        for z in [-0.006, 0.006] {
+            let rim: Vec<_> = model.ecvds().iter().filter(|e| on_rim(e, z)).collect();
+            assert!(
+                rim.len() > 85 && rim.len() < 94,
+                "{} rim descriptors",
+                rim.len()
+            );
+            assert!(
+                !rim.iter()
+                    .any(|e| e.position().x < -0.07 && e.position().y.abs() < 0.01)
+            );
+            assert!(rim.iter().any(|e| e.position().x > 0.07));
+        }
+        // Generator lines all around the blade's side, each along the blade normal.
+        let side = model
+            .ecvds()
+            .iter()
+            .filter(|e| {
+                e.position().z.abs() < 0.006 - 1e-9
+                    && (e.position().x.hypot(e.position().y) - 0.075).abs() < 1e-9
+            })
+            .count();
+        assert!(side > 150, "{side} side descriptors");
+    }
+}

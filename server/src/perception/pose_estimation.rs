@@ -278,3 +278,58 @@ fn register(
         iterations,
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::super::ecvd::Ecvd;
+    use super::*;
+
+    #[test]
+    fn a_cloud_far_from_the_guess_is_reported_not_fitted() {
+        let model = EcvdCloud::new(
+            (0..50)
+                .map(|i| Ecvd::new(Point3::new(i as f64 * 0.005, 0.0, 0.0), Vector3::x()).unwrap())
+                .collect(),
+        );
+        let far = model.transformed(&Isometry3::translation(1.0, 0.0, 0.0));
+        let result = estimate_pose(
+            &model,
+            &far,
+            &Isometry3::identity(),
+            &PoseEstimationParams::default(),
+        );
+        assert!(matches!(
+            result,
+            Err(PoseEstimationError::TooFewMatches { matched: 0, .. })
+        ));
+    }
+
+    #[test]
+    fn a_known_offset_of_a_box_frame_is_recovered() {
+        // Edges of an L-shaped wire frame in three directions fix all six degrees of freedom.
+        let mut ecvds = Vec::new();
+        for i in 0..40 {
+            let t = i as f64 * 0.005;
+            ecvds.push(Ecvd::new(Point3::new(t, 0.0, 0.0), Vector3::x()).unwrap());
+            ecvds.push(Ecvd::new(Point3::new(0.0, t * 0.5, 0.0), Vector3::y()).unwrap());
+            ecvds.push(Ecvd::new(Point3::new(0.0, 0.0, t * 0.7), Vector3::z()).unwrap());
+            ecvds.push(Ecvd::new(Point3::new(t, 0.1, 0.0), Vector3::x()).unwrap());
+        }
+        let model = EcvdCloud::new(ecvds);
+        let truth = Isometry3::new(
+            Vector3::new(0.3, 0.2, 0.05),
+            Vector3::new(0.02, -0.03, 0.15),
+        );
+        let scene = model.transformed(&truth);
+        let guess = Isometry3::new(
+            Vector3::new(0.315, 0.19, 0.05),
+            Vector3::new(0.0, 0.0, 0.05),
+        );
+        let e = estimate_pose(&model, &scene, &guess, &PoseEstimationParams::default()).unwrap();
+        let dp = (e.world_from_object.translation.vector - truth.translation.vector).norm();
+        let dr = e.world_from_object.rotation.angle_to(&truth.rotation);
+        assert!(dp < 1e-4 && dr < 1e-3, "{dp} m, {dr} rad");
+        assert!(e.residual < 1e-4);
+        assert_eq!(e.inliers, scene.len());
+    }
+}
