@@ -7,4 +7,5 @@ pub mod http;
 pub mod lab;
 pub mod learner;
 pub mod perception;
+pub mod scene;
 pub mod store;
