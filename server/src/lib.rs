@@ -4,4 +4,5 @@
 //! the world and the server are described in `ARCHITECTURE.md` at the repository root.
 
 pub mod learner;
+pub mod motion;
 pub mod perception;

@@ -1,0 +1,224 @@
+//! Detractor fields from ECVDs (Sec. 3.3): the Nadaraya–Watson blend of per-edge forces that
+//! pushes the hand away from edges and opens the fingers around them, with a strength v(x) tied to
+//! the phase so that it vanishes before the goal.
+//!
+//! The term enters each DMP as `−τ⁻² u_a` (see [`dmp`](super::dmp)); this module returns
+//! `−u_a = v(x) Σ r_i c_i / Σ r_i`. For the hand it is a vector pointing away from the edges; for
+//! a finger it is a scalar in the opening direction (the planner subtracts it from the proximal
+//! angle).
+
+use nalgebra::{Matrix3, Point3, Vector3};
+
+use super::basis::GaussianBasis;
+use super::canonical::CanonicalSystem;
+use crate::perception::Ecvd;
+
+/// Gains and length scales of both detractor fields. Forces are in the units of `a f(x)` in
+/// Eq. (3) (metres, or radians for fingers, times the spring gain).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DetractorParams {
+    /// h of the reaching weights `r_i = exp(−h |v_i − q|²)`, 1/m² (default `100`, i.e. 0.1 m).
+    pub reach_weight_scale: f64,
+    /// ϱ, scale of the reaching potential `ϱ exp(−½ d²/σ_d²)`, m² (default `2`).
+    pub reach_scale: f64,
+    /// σ_d, width of the reaching potential around an edge, m (default `0.05`).
+    pub reach_width: f64,
+    /// h of the finger weights along the finger frame's x, y, z, 1/m² (default `[400, 400, 1100]`).
+    pub finger_weight_scales: [f64; 3],
+    /// ρ, scale of the finger sigmoid, rad (default `150`).
+    pub finger_scale: f64,
+    /// σ_c² of the finger sigmoid `ρ(1 + exp(d/σ_c²))⁻¹`, m (default `0.01`).
+    pub finger_edge_length: f64,
+}
+
+impl Default for DetractorParams {
+    fn default() -> Self {
+        Self {
+            reach_weight_scale: 100.0,
+            reach_scale: 2.0,
+            reach_width: 0.05,
+            finger_weight_scales: [400.0, 400.0, 1100.0],
+            finger_scale: 150.0,
+            finger_edge_length: 0.01,
+        }
+    }
+}
+
+/// Log-weights below the largest by more than this are dropped (their weight is below e⁻⁴⁰).
+const LOG_WEIGHT_CUTOFF: f64 = 40.0;
+
+/// The strength v(x) = Σ ψ_i w_i x / Σ ψ_i of Sec. 3.3, with weights chosen so that v follows a
+/// profile over the progress t/τ of the motion.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Strength {
+    weights: Vec<f64>,
+}
+
+impl Strength {
+    /// Strength for the reach: full during the first 70 % of the motion, fading to zero by 90 %.
+    pub fn reaching(basis: &GaussianBasis, clock: &CanonicalSystem) -> Self {
+        Self::from_profile(basis, clock, |p| 1.0 - smooth_step((p - 0.7) / 0.2))
+    }
+
+    /// Strength for the fingers: weak early, full during the last 30 % of the motion, zero at its end.
+    pub fn fingers(basis: &GaussianBasis, clock: &CanonicalSystem) -> Self {
+        Self::from_profile(basis, clock, |p| {
+            0.2 + 0.8 * smooth_step((p - 0.55) / 0.15) - smooth_step((p - 0.9) / 0.1)
+        })
+    }
+
+    /// Strength following `profile(t/τ)`: each basis weight is the profile at its centre divided by
+    /// the phase there, so that v ≈ profile where the bases are dense; the factor x in v makes it
+    /// vanish as the phase decays after the motion.
+    pub fn from_profile(
+        basis: &GaussianBasis,
+        clock: &CanonicalSystem,
+        profile: impl Fn(f64) -> f64,
+    ) -> Self {
+        let weights = basis
+            .centres()
+            .iter()
+            .map(|c| profile(clock.progress_at_phase(*c)).max(0.0) / c)
+            .collect();
+        Self { weights }
+    }
+
+    /// v(x).
+    pub fn at(&self, basis: &GaussianBasis, x: f64) -> f64 {
+        basis.weighted_sum(x, &self.weights)
+    }
+}
+
+/// 0 below 0, 1 above 1, a cubic in between.
+fn smooth_step(s: f64) -> f64 {
+    let s = s.clamp(0.0, 1.0);
+    s * s * (3.0 - 2.0 * s)
+}
+
+/// The part of `p − v` orthogonal to the edge through `v` along `e`: the vector from the edge to p.
+fn from_edge(p: &Point3<f64>, e: &Ecvd) -> Vector3<f64> {
+    let r = p - e.position();
+    let dir = e.direction().into_inner();
+    r - dir * r.dot(&dir)
+}
+
+/// Scratch space reused between steps so that a plan allocates once.
+#[derive(Debug, Default, Clone)]
+pub struct Scratch {
+    log_weights: Vec<f64>,
+}
+
+/// `Σ r_i c_hi / Σ r_i` at the hand position `q` (world frame), without the strength: the radial
+/// push of Sec. 3.3, `c_hi = ϱ d_i σ_d⁻² exp(−½ d_iᵀd_i σ_d⁻²)`, as a world-frame vector.
+pub fn reaching_field(
+    q: &Point3<f64>,
+    ecvds_in_world: &[Ecvd],
+    params: &DetractorParams,
+    scratch: &mut Scratch,
+) -> Vector3<f64> {
+    if ecvds_in_world.is_empty() {
+        return Vector3::zeros();
+    }
+    let lw = &mut scratch.log_weights;
+    lw.clear();
+    let mut max = f64::NEG_INFINITY;
+    for e in ecvds_in_world {
+        let l = -params.reach_weight_scale * (e.position() - q).norm_squared();
+        max = max.max(l);
+        lw.push(l);
+    }
+    let inv_var = 1.0 / (params.reach_width * params.reach_width);
+    let (mut num, mut den) = (Vector3::zeros(), 0.0);
+    for (e, l) in ecvds_in_world.iter().zip(lw.iter()) {
+        if *l < max - LOG_WEIGHT_CUTOFF {
+            continue;
+        }
+        let r = (l - max).exp();
+        let d = from_edge(q, e);
+        let c = d * (params.reach_scale * inv_var * (-0.5 * d.norm_squared() * inv_var).exp());
+        num += c * r;
+        den += r;
+    }
+    num / den
+}
+
+/// `Σ r_i c_fi / Σ r_i` for a finger tip at `tip` (world frame) whose finger frame has rotation
+/// `world_from_finger`, without the strength: `c_fi = ρ(1 + exp(d_i/σ_c²))⁻² exp(d_i/σ_c²)`, the
+/// slope of the logistic sigmoid about each edge; positive values open the finger.
+pub fn finger_field(
+    tip: &Point3<f64>,
+    world_from_finger: &Matrix3<f64>,
+    ecvds_in_world: &[Ecvd],
+    params: &DetractorParams,
+    scratch: &mut Scratch,
+) -> f64 {
+    if ecvds_in_world.is_empty() {
+        return 0.0;
+    }
+    // r_i = exp(−(v_i − p)ᵀ H (v_i − p)) with H diagonal in the finger frame: H_world = R H Rᵀ.
+    let h = Matrix3::from_diagonal(&Vector3::from(params.finger_weight_scales));
+    let h_world = world_from_finger * h * world_from_finger.transpose();
+    let lw = &mut scratch.log_weights;
+    lw.clear();
+    let mut max = f64::NEG_INFINITY;
+    for e in ecvds_in_world {
+        let r = e.position() - tip;
+        let l = -r.dot(&(h_world * r));
+        max = max.max(l);
+        lw.push(l);
+    }
+    let (mut num, mut den) = (0.0, 0.0);
+    for (e, l) in ecvds_in_world.iter().zip(lw.iter()) {
+        if *l < max - LOG_WEIGHT_CUTOFF {
+            continue;
+        }
+        let r = (l - max).exp();
+        let d = from_edge(tip, e).norm() / params.finger_edge_length;
+        // ρ eᵈ/(1 + eᵈ)² written with e⁻ᵈ so that it cannot overflow for distant edges.
+        let en = (-d).exp();
+        let c = params.finger_scale * en / ((1.0 + en) * (1.0 + en));
+        num += c * r;
+        den += r;
+    }
+    num / den
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn reaching_field_points_away_from_the_edge_and_decays() {
+        let edge = [Ecvd::new(Point3::origin(), Vector3::z()).unwrap()];
+        let params = DetractorParams::default();
+        let mut scratch = Scratch::default();
+        let near = reaching_field(&Point3::new(0.03, 0.0, 0.0), &edge, &params, &mut scratch);
+        let far = reaching_field(&Point3::new(0.3, 0.0, 0.0), &edge, &params, &mut scratch);
+        assert!(near.x > 0.0 && near.y.abs() < 1e-12);
+        assert!(far.norm() < 1e-3 * near.norm());
+    }
+
+    #[test]
+    fn finger_field_is_largest_on_the_edge() {
+        let edge = [Ecvd::new(Point3::origin(), Vector3::z()).unwrap()];
+        let params = DetractorParams::default();
+        let mut s = Scratch::default();
+        let r = Matrix3::identity();
+        let on = finger_field(&Point3::origin(), &r, &edge, &params, &mut s);
+        let off = finger_field(&Point3::new(0.05, 0.0, 0.0), &r, &edge, &params, &mut s);
+        assert!((on - params.finger_scale / 4.0).abs() < 1e-9);
+        assert!(off > 0.0 && off < 0.1 * on);
+    }
+
+    #[test]
+    fn strengths_follow_the_papers_timing() {
+        let basis = GaussianBasis::new(30, 4.6);
+        let clock = CanonicalSystem::new(4.6, 1.0);
+        let reach = Strength::reaching(&basis, &clock);
+        let fingers = Strength::fingers(&basis, &clock);
+        let at = |s: &Strength, p: f64| s.at(&basis, clock.phase(p));
+        assert!(at(&reach, 0.3) > 0.8 && at(&reach, 0.95) < 0.1);
+        assert!(at(&fingers, 0.8) > 0.8 && at(&fingers, 0.3) < 0.3);
+        assert!(at(&reach, 1.3) < 1e-3 && at(&fingers, 1.3) < 1e-3);
+    }
+}

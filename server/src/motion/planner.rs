@@ -1,0 +1,536 @@
+//! The grasp planner: one learned skill, a start pose, a grasp pose and the scene's ECVDs in; the
+//! hand and finger trajectory out (Sec. 3: DMPs in the task frame, amplitude rule, detractor
+//! fields, preshaping), integrated with one fixed step.
+
+use nalgebra::{Isometry3, Matrix3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
+
+use super::amplitude::AmplitudeRule;
+use super::canonical::CanonicalSystem;
+use super::detractor::{self, DetractorParams, Scratch, Strength};
+use super::dmp::{Dmp, DmpState};
+use super::error::MotionError;
+use super::hand::HandKinematics;
+use super::orientation_dmp::{OrientationDmp, OrientationState};
+use super::preshape::{PreshapeParams, preshape_angles};
+use super::skill::{GraspSkill, approach_of};
+use super::task_frame::TaskFrame;
+use crate::perception::Ecvd;
+
+/// Where a grasp starts and where it must end.
+#[derive(Debug, Clone, Copy)]
+pub struct PlanRequest<'a> {
+    /// The hand pose at the start, at rest.
+    pub world_from_hand_start: Isometry3<f64>,
+    /// The grasp pose from the learner; its palm normal (hand z) is the approach direction.
+    pub world_from_hand_grasp: Isometry3<f64>,
+    /// The scene's ECVDs in the world frame (object and clutter); may be empty.
+    pub ecvds_in_world: &'a [Ecvd],
+    /// Finger proximal angles at the start, rad (default: the demonstration's first sample).
+    pub finger_start: Option<&'a [f64]>,
+}
+
+/// How a plan is generalised and integrated.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlanParams {
+    /// Amplitude rule of every DMP (default robust, η = `0.25`).
+    pub amplitude: AmplitudeRule,
+    /// Duration τ of the motion, s (default: the demonstration's duration).
+    pub duration: Option<f64>,
+    /// Fixed integration step, s (default `0.01`).
+    pub dt: f64,
+    /// Length of the plan in units of τ; the tail lets every DMP settle on its goal (default `1.5`).
+    pub horizon: f64,
+    /// Spread angle of the hand, rad (default `0`).
+    pub spread: f64,
+    /// Detractor fields, or None to plan with the attractor only (default: on, default gains).
+    pub detractors: Option<DetractorParams>,
+    /// Contact-plane estimation of the preshape (defaults of [`PreshapeParams`]).
+    pub preshape: PreshapeParams,
+    /// Finger goals overriding the preshape, rad (default: none).
+    pub finger_goals: Option<Vec<f64>>,
+}
+
+impl Default for PlanParams {
+    fn default() -> Self {
+        Self {
+            amplitude: AmplitudeRule::default(),
+            duration: None,
+            dt: 0.01,
+            horizon: 1.5,
+            spread: 0.0,
+            detractors: Some(DetractorParams::default()),
+            preshape: PreshapeParams::default(),
+            finger_goals: None,
+        }
+    }
+}
+
+/// A planned grasp: one sample per fixed step from `t = 0` to `horizon · τ`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Plan {
+    /// Time stamps, s.
+    pub times: Vec<f64>,
+    /// Hand poses, world_from_hand.
+    pub world_from_hand: Vec<Isometry3<f64>>,
+    /// Proximal angle of every finger, rad, per sample (within the hand's limits).
+    pub finger_angles: Vec<Vec<f64>>,
+    /// The preshape goal of every finger, rad.
+    pub finger_goals: Vec<f64>,
+    /// The spread angle, rad, constant over the plan.
+    pub spread: f64,
+    /// The task frame's rotation (columns x_p, y_p, z_p in the world).
+    pub world_from_task: Rotation3<f64>,
+    /// The duration τ used, s.
+    pub duration: f64,
+}
+
+impl Plan {
+    /// The hand positions in the world frame.
+    pub fn hand_in_world(&self) -> Vec<Point3<f64>> {
+        self.world_from_hand
+            .iter()
+            .map(|p| Point3::from(p.translation.vector))
+            .collect()
+    }
+}
+
+/// Plans a grasp with `skill` from the request's start to its grasp pose for `hand`.
+pub fn plan(
+    skill: &GraspSkill,
+    request: &PlanRequest<'_>,
+    params: &PlanParams,
+    hand: &dyn HandKinematics,
+) -> Result<Plan, MotionError> {
+    check(params)?;
+    let dmp_params = *skill.params();
+    let basis = skill.basis();
+    let tau = params.duration.unwrap_or(skill.duration());
+    let clock = CanonicalSystem::new(dmp_params.alpha_x, tau);
+    let steps = (params.horizon * tau / params.dt).ceil() as usize;
+
+    // Sec. 3.2: the reach runs in the frame of this grasp's start, goal and approach.
+    let start = Point3::from(request.world_from_hand_start.translation.vector);
+    let goal = Point3::from(request.world_from_hand_grasp.translation.vector);
+    let frame = TaskFrame::new(
+        start,
+        goal,
+        approach_of(&request.world_from_hand_grasp.rotation),
+    );
+    let world_from_task = frame.world_from_task();
+    let task_from_world = world_from_task.inverse();
+    let goal_in_task = frame.point_in_task(&goal);
+    let reach = skill.reach_in_task();
+    let amplitude: [f64; 3] =
+        std::array::from_fn(|i| reach[i].amplitude(params.amplitude, 0.0, goal_in_task[i]));
+
+    // Fingers: one DMP per finger of the hand, goals from the preshape (Sec. 3.1).
+    let fingers = finger_dmps(skill, hand)?;
+    let (training_start, training_goal) = skill.training_finger_angles();
+    let widen = |v: &[f64]| -> Vec<f64> {
+        (0..fingers.len())
+            .map(|f| v.get(f).or(v.first()).copied().unwrap_or(0.0))
+            .collect()
+    };
+    let finger_start = request
+        .finger_start
+        .map(widen)
+        .unwrap_or_else(|| widen(&training_start));
+    let finger_goals = match &params.finger_goals {
+        Some(g) => widen(g),
+        None => preshape_angles(
+            hand,
+            params.spread,
+            &request.world_from_hand_grasp,
+            request.ecvds_in_world,
+            &widen(&training_goal),
+            &params.preshape,
+        ),
+    };
+    let finger_amplitude: Vec<f64> = (0..fingers.len())
+        .map(|f| fingers[f].amplitude(params.amplitude, finger_start[f], finger_goals[f]))
+        .collect();
+    let hand_from_finger: Vec<Isometry3<f64>> = (0..fingers.len())
+        .map(|f| hand.hand_from_finger(f, params.spread))
+        .collect();
+    let (open, closed) = hand.proximal_limits();
+
+    let reach_strength = Strength::reaching(basis, &clock);
+    let finger_strength = Strength::fingers(basis, &clock);
+    let mut scratch = Scratch::default();
+    let ecvds = request.ecvds_in_world;
+    let detract = params.detractors.filter(|_| !ecvds.is_empty());
+
+    let goal_rotation = request.world_from_hand_grasp.rotation;
+    let mut reach_state = [DmpState::default(); 3];
+    let mut turn = OrientationState {
+        world_from_hand: request.world_from_hand_start.rotation,
+        omega_in_world: Vector3::zeros(),
+    };
+    let mut finger_state: Vec<DmpState> = finger_start
+        .iter()
+        .map(|&y| DmpState {
+            y,
+            ..DmpState::default()
+        })
+        .collect();
+
+    let mut out = Plan {
+        times: Vec::with_capacity(steps + 1),
+        world_from_hand: Vec::with_capacity(steps + 1),
+        finger_angles: Vec::with_capacity(steps + 1),
+        finger_goals: finger_goals.clone(),
+        spread: params.spread,
+        world_from_task,
+        duration: tau,
+    };
+    let factor = clock.step_factor(params.dt);
+    let mut x = 1.0;
+    let record = |out: &mut Plan, k: usize, pose: Isometry3<f64>, fingers: &[DmpState]| {
+        out.times.push(k as f64 * params.dt);
+        out.world_from_hand.push(pose);
+        out.finger_angles
+            .push(fingers.iter().map(|s| s.y.clamp(open, closed)).collect());
+    };
+    let pose_of = |reach_state: &[DmpState; 3], q: UnitQuaternion<f64>| {
+        let p = frame.point_in_world(&Vector3::new(
+            reach_state[0].y,
+            reach_state[1].y,
+            reach_state[2].y,
+        ));
+        Isometry3::from_parts(Translation3::from(p.coords), q)
+    };
+    let mut pose = pose_of(&reach_state, turn.world_from_hand);
+    record(&mut out, 0, pose, &finger_state);
+    for k in 1..=steps {
+        // Reach (Eq. 3 plus the detractor of Sec. 3.3, in the task frame).
+        let push_in_task = match &detract {
+            Some(d) => {
+                let v = reach_strength.at(basis, x);
+                let q = Point3::from(pose.translation.vector);
+                task_from_world * detractor::reaching_field(&q, ecvds, d, &mut scratch) * v
+            }
+            None => Vector3::zeros(),
+        };
+        for i in 0..3 {
+            reach_state[i] = reach[i].step(
+                basis,
+                &dmp_params,
+                reach_state[i],
+                x,
+                tau,
+                goal_in_task[i],
+                amplitude[i],
+                push_in_task[i],
+                params.dt,
+            );
+        }
+        // Hand orientation: the forcing learned in the demonstration's task frame, replayed in
+        // this one.
+        let forcing = world_from_task * skill.orientation().forcing_in_task(basis, x);
+        turn = OrientationDmp::step(&dmp_params, turn, tau, &goal_rotation, &forcing, params.dt);
+        // Fingers: the detractor opens them (it lowers the proximal angle).
+        let v_f = if detract.is_some() {
+            finger_strength.at(basis, x)
+        } else {
+            0.0
+        };
+        for f in 0..fingers.len() {
+            let open_push = match &detract {
+                Some(d) if v_f > 1e-9 => {
+                    let world_from_finger = pose * hand_from_finger[f];
+                    let tip = world_from_finger * hand.tip_in_finger(finger_state[f].y);
+                    let r: Matrix3<f64> = *world_from_finger.rotation.to_rotation_matrix().matrix();
+                    v_f * detractor::finger_field(&tip, &r, ecvds, d, &mut scratch)
+                }
+                _ => 0.0,
+            };
+            finger_state[f] = fingers[f].step(
+                basis,
+                &dmp_params,
+                finger_state[f],
+                x,
+                tau,
+                finger_goals[f],
+                finger_amplitude[f],
+                -open_push,
+                params.dt,
+            );
+        }
+        x *= factor;
+        pose = pose_of(&reach_state, turn.world_from_hand);
+        record(&mut out, k, pose, &finger_state);
+    }
+    Ok(out)
+}
+
+/// One DMP per finger of the hand: the demonstrated ones, one channel shared by all fingers, or
+/// none (a plain spring to the preshape).
+fn finger_dmps(skill: &GraspSkill, hand: &dyn HandKinematics) -> Result<Vec<Dmp>, MotionError> {
+    let n = hand.finger_count();
+    let demo = skill.fingers();
+    match demo.len() {
+        0 => Ok(vec![
+            Dmp::from_weights(
+                vec![0.0; skill.basis().len()],
+                0.0,
+                0.0
+            );
+            n
+        ]),
+        1 => Ok(vec![demo[0].clone(); n]),
+        m if m == n => Ok(demo.to_vec()),
+        m => Err(MotionError::HandMismatch {
+            demonstrated: m,
+            hand: n,
+        }),
+    }
+}
+
+fn check(params: &PlanParams) -> Result<(), MotionError> {
+    if !(params.dt > 0.0 && params.dt <= 0.05) {
+        return Err(MotionError::BadParameter {
+            name: "dt",
+            value: params.dt,
+            valid: "(0, 0.05] s",
+        });
+    }
+    if !(params.horizon >= 1.0 && params.horizon <= 5.0) {
+        return Err(MotionError::BadParameter {
+            name: "horizon",
+            value: params.horizon,
+            valid: "[1, 5] (units of tau)",
+        });
+    }
+    if let Some(d) = params.duration
+        && !(d > 0.05 && d < 60.0)
+    {
+        return Err(MotionError::BadParameter {
+            name: "duration",
+            value: d,
+            valid: "(0.05, 60) s",
+        });
+    }
+    if let AmplitudeRule::Robust { eta } = params.amplitude
+        && !(0.0..=1.0).contains(&eta)
+    {
+        return Err(MotionError::BadParameter {
+            name: "eta",
+            value: eta,
+            valid: "[0, 1]",
+        });
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::motion::dmp::DmpParams;
+    use crate::motion::fit::fit_error;
+    use crate::motion::generator::{ReachToGraspShape, reach_to_grasp};
+    use crate::motion::hand::BarrettHand;
+    use nalgebra::Vector2;
+    use proptest::prelude::*;
+    use proptest::test_runner::{Config, RngSeed};
+
+    fn skill() -> GraspSkill {
+        GraspSkill::learn(
+            &reach_to_grasp(&ReachToGraspShape::default()),
+            &DmpParams::default(),
+        )
+        .unwrap()
+    }
+
+    fn pose(p: [f64; 3], q: UnitQuaternion<f64>) -> Isometry3<f64> {
+        Isometry3::from_parts(Translation3::new(p[0], p[1], p[2]), q)
+    }
+
+    /// The default demonstration's start pose.
+    fn start() -> Isometry3<f64> {
+        let s = ReachToGraspShape::default();
+        Isometry3::from_parts(s.start_in_world.coords.into(), s.world_from_hand_start)
+    }
+
+    /// A wall of vertical clutter edges at x = `x`, spanning y in [y0, y1] and z in [0, 0.5].
+    fn clutter(x: f64, y0: f64, y1: f64) -> Vec<Ecvd> {
+        let mut out = Vec::new();
+        for i in 0..=10 {
+            for j in 0..=10 {
+                let y = y0 + (y1 - y0) * i as f64 / 10.0;
+                let z = 0.05 * j as f64;
+                out.push(Ecvd::new(Point3::new(x, y, z), Vector3::z()).unwrap());
+            }
+        }
+        out
+    }
+
+    fn final_errors(plan: &Plan, grasp: &Isometry3<f64>) -> (f64, f64, f64) {
+        let last = plan.world_from_hand.last().unwrap();
+        let fingers = plan.finger_angles.last().unwrap();
+        let finger_err = fingers
+            .iter()
+            .zip(&plan.finger_goals)
+            .map(|(a, g)| (a - g).abs())
+            .fold(0.0, f64::max);
+        (
+            (last.translation.vector - grasp.translation.vector).norm(),
+            last.rotation.angle_to(&grasp.rotation),
+            finger_err,
+        )
+    }
+
+    /// The direction of the last `length` metres of the hand path.
+    fn final_direction(plan: &Plan, length: f64) -> Vector3<f64> {
+        let path = plan.hand_in_world();
+        let end = path[path.len() - 1];
+        let before = path
+            .iter()
+            .rev()
+            .find(|p| (*p - end).norm() > length)
+            .unwrap();
+        (end - before).normalize()
+    }
+
+    #[test]
+    fn demonstration_is_reproduced_within_5_mm() {
+        let demo = reach_to_grasp(&ReachToGraspShape::default());
+        let skill = GraspSkill::learn(&demo, &DmpParams::default()).unwrap();
+        let fit = fit_error(&skill, &demo, &BarrettHand::default()).unwrap();
+        assert!(fit.position_rmse < 5e-3, "{fit:?}");
+        assert!(fit.orientation_rmse < 0.02, "{fit:?}");
+        assert!(fit.finger_rmse < 0.01, "{fit:?}");
+    }
+
+    #[test]
+    fn final_approach_is_within_10_degrees_of_the_grasp_approach() {
+        let skill = skill();
+        let hand = BarrettHand::default();
+        let grasps = [
+            pose(
+                [0.55, 0.05, 0.20],
+                UnitQuaternion::from_euler_angles(0.0, std::f64::consts::FRAC_PI_2, 0.0),
+            ),
+            pose(
+                [0.40, 0.25, 0.10],
+                UnitQuaternion::from_euler_angles(0.0, 2.4, 0.5),
+            ),
+            pose(
+                [0.70, -0.10, 0.30],
+                UnitQuaternion::from_euler_angles(0.3, 1.2, -0.4),
+            ),
+        ];
+        for grasp in grasps {
+            let request = PlanRequest {
+                world_from_hand_start: start(),
+                world_from_hand_grasp: grasp,
+                ecvds_in_world: &[],
+                finger_start: None,
+            };
+            let plan = plan(&skill, &request, &PlanParams::default(), &hand).unwrap();
+            let approach = grasp.rotation * Vector3::z();
+            let angle = final_direction(&plan, 0.02).angle(&approach);
+            assert!(
+                angle < 10f64.to_radians(),
+                "{:.1} degrees",
+                angle.to_degrees()
+            );
+        }
+    }
+
+    #[test]
+    fn detractors_keep_the_hand_further_from_clutter_and_it_still_arrives() {
+        let skill = skill();
+        let hand = BarrettHand::default();
+        let grasp = pose(
+            [0.55, 0.05, 0.20],
+            UnitQuaternion::from_euler_angles(0.0, std::f64::consts::FRAC_PI_2, 0.0),
+        );
+        let mut request = PlanRequest {
+            world_from_hand_start: start(),
+            world_from_hand_grasp: grasp,
+            ecvds_in_world: &[],
+            finger_start: None,
+        };
+        let without = plan(
+            &skill,
+            &request,
+            &PlanParams {
+                detractors: None,
+                ..PlanParams::default()
+            },
+            &hand,
+        )
+        .unwrap();
+        // A vertical clutter edge 4 cm beside the undisturbed path, at 40 % of the motion.
+        let path = without.hand_in_world();
+        let k = (0.4 * without.duration / 0.01) as usize;
+        let heading = (path[k + 1] - path[k - 1]).xy().normalize();
+        let beside = path[k].xy() + Vector2::new(heading.y, -heading.x) * 0.04;
+        let ecvds: Vec<Ecvd> = (0..=20)
+            .map(|j| {
+                Ecvd::new(
+                    Point3::new(beside.x, beside.y, 0.025 * j as f64),
+                    Vector3::z(),
+                )
+                .unwrap()
+            })
+            .collect();
+        request.ecvds_in_world = &ecvds;
+        let with = plan(&skill, &request, &PlanParams::default(), &hand).unwrap();
+        let clearance = |plan: &Plan| {
+            plan.hand_in_world()
+                .iter()
+                .flat_map(|p| ecvds.iter().map(move |e| ((p - e.position()).xy()).norm()))
+                .fold(f64::MAX, f64::min)
+        };
+        let (c_with, c_without) = (clearance(&with), clearance(&without));
+        assert!(
+            c_with > c_without + 0.01,
+            "with {c_with} m, without {c_without} m"
+        );
+        let (dp, dq, df) = final_errors(&with, &grasp);
+        assert!(dp < 1e-3 && dq < 0.01 && df < 0.01, "{dp} {dq} {df}");
+    }
+
+    fn config() -> Config {
+        Config {
+            cases: 24,
+            rng_seed: RngSeed::Fixed(4),
+            failure_persistence: None,
+            ..Config::default()
+        }
+    }
+
+    proptest! {
+        #![proptest_config(config())]
+
+        #[test]
+        fn every_goal_is_reached_with_and_without_detractors(
+            offset in prop::array::uniform3(-0.3f64..0.3),
+            euler in prop::array::uniform3(-1.5f64..1.5),
+            with_detractors in any::<bool>(),
+            wall in 0.2f64..0.6,
+        ) {
+            let skill = skill();
+            let hand = BarrettHand::default();
+            let goal = [0.55 + offset[0], 0.05 + offset[1], 0.2 + offset[2]];
+            let grasp = pose(goal, UnitQuaternion::from_euler_angles(euler[0], euler[1], euler[2]));
+            let ecvds = clutter(wall, -0.5, 0.5);
+            let request = PlanRequest {
+                world_from_hand_start: start(),
+                world_from_hand_grasp: grasp,
+                ecvds_in_world: &ecvds,
+                finger_start: None,
+            };
+            let params = PlanParams {
+                detractors: with_detractors.then(DetractorParams::default),
+                ..PlanParams::default()
+            };
+            let plan = plan(&skill, &request, &params, &hand).unwrap();
+            let (dp, dq, df) = final_errors(&plan, &grasp);
+            prop_assert!(dp < 1e-3, "position error {} m", dp);
+            prop_assert!(dq < 0.01, "orientation error {} rad", dq);
+            prop_assert!(df < 0.01, "finger error {} rad", df);
+        }
+    }
+}

@@ -1,0 +1,167 @@
+//! Finger preshaping (Sec. 3.1): a contact plane per finger from nearby ECVDs, turned into a goal
+//! angle of the finger through the hand's kinematics.
+
+use nalgebra::Isometry3;
+
+use super::hand::HandKinematics;
+use crate::perception::Ecvd;
+
+/// Length constants of the ECVD weights `w_i = exp(−Σ v_i²/σ²)` in the finger frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PreshapeParams {
+    /// σ_x along the open finger (default `0.12 m`, about the finger's length).
+    pub sigma_x: f64,
+    /// σ_y along the closing direction (default `0.08 m`).
+    pub sigma_y: f64,
+    /// σ_z along the flexion axis (default `0.03 m`, about the finger's width).
+    pub sigma_z: f64,
+    /// Below this total weight no plane is estimated and the fallback angle is kept (default `1e-6`).
+    pub min_total_weight: f64,
+    /// Largest |φ| of a plane, so that tan φ stays finite (default `1.3 rad`).
+    pub max_slope: f64,
+}
+
+impl Default for PreshapeParams {
+    fn default() -> Self {
+        Self {
+            sigma_x: 0.12,
+            sigma_y: 0.08,
+            sigma_z: 0.03,
+            min_total_weight: 1e-6,
+            max_slope: 1.3,
+        }
+    }
+}
+
+/// A contact plane as a line `y = p_y + tan(φ) x` in a finger's X–Y plane.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ContactLine {
+    /// p̃_y in metres: where the line crosses the finger's y axis.
+    pub p_y: f64,
+    /// φ in radians: the weighted mean edge gradient.
+    pub phi: f64,
+    /// Σ w_i, how much evidence the line rests on.
+    pub total_weight: f64,
+}
+
+/// The contact line of Sec. 3.1 from ECVDs given in the finger frame, or None when no ECVD is
+/// near enough.
+pub fn contact_line<'a>(
+    ecvds_in_finger: impl IntoIterator<Item = &'a Ecvd>,
+    params: &PreshapeParams,
+) -> Option<ContactLine> {
+    let (mut sw, mut sphi, mut sv) = (0.0, 0.0, 0.0);
+    let mut weighted = Vec::new();
+    for e in ecvds_in_finger {
+        let v = e.position();
+        let w = (-(v.x / params.sigma_x).powi(2)
+            - (v.y / params.sigma_y).powi(2)
+            - (v.z / params.sigma_z).powi(2))
+        .exp();
+        let d = e.direction();
+        // arctan(e_y / e_x) does not depend on the sign of the edge direction; an edge along the
+        // flexion axis has no X–Y gradient and counts as φ = 0.
+        let phi = if d.x.abs() < 1e-12 && d.y.abs() < 1e-12 {
+            0.0
+        } else if d.x.abs() < 1e-12 {
+            std::f64::consts::FRAC_PI_2 * d.y.signum()
+        } else {
+            (d.y / d.x).atan()
+        };
+        sw += w;
+        sphi += w * phi;
+        weighted.push((w, v.x, v.y));
+    }
+    if sw < params.min_total_weight {
+        return None;
+    }
+    let phi = (sphi / sw).clamp(-params.max_slope, params.max_slope);
+    // p̃_y = Σ (w_i v_iy − tan φ w_i v_ix) / Σ w_i
+    let tan = phi.tan();
+    for (w, x, y) in weighted {
+        sv += w * y - tan * w * x;
+    }
+    Some(ContactLine {
+        p_y: sv / sw,
+        phi,
+        total_weight: sw,
+    })
+}
+
+/// The preshape goal of every finger (proximal angles, rad) for the hand at `world_from_hand` with
+/// spread `spread`, from ECVDs in the world frame; a finger with no nearby ECVD keeps its
+/// `fallback` angle.
+pub fn preshape_angles(
+    hand: &dyn HandKinematics,
+    spread: f64,
+    world_from_hand: &Isometry3<f64>,
+    ecvds_in_world: &[Ecvd],
+    fallback: &[f64],
+    params: &PreshapeParams,
+) -> Vec<f64> {
+    (0..hand.finger_count())
+        .map(|finger| {
+            let finger_from_world =
+                (world_from_hand * hand.hand_from_finger(finger, spread)).inverse();
+            let in_finger: Vec<Ecvd> = ecvds_in_world
+                .iter()
+                .map(|e| e.transformed(&finger_from_world))
+                .collect();
+            match contact_line(&in_finger, params) {
+                Some(line) => hand.proximal_touching_line(line.p_y, line.phi),
+                None => fallback
+                    .get(finger)
+                    .copied()
+                    .unwrap_or(hand.proximal_limits().0),
+            }
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::motion::hand::BarrettHand;
+    use nalgebra::{Point3, Vector3};
+
+    /// ECVDs of a flat face at finger-frame y = `y`, along the open finger.
+    fn face_at(y: f64) -> Vec<Ecvd> {
+        (0..20)
+            .map(|k| {
+                let x = 0.01 + 0.005 * k as f64;
+                Ecvd::new(Point3::new(x, y, 0.0), Vector3::new(1.0, 0.0, 0.0)).unwrap()
+            })
+            .collect()
+    }
+
+    #[test]
+    fn contact_line_of_a_flat_face_is_that_face() {
+        let line = contact_line(&face_at(0.05), &PreshapeParams::default()).unwrap();
+        assert!((line.p_y - 0.05).abs() < 1e-12);
+        assert!(line.phi.abs() < 1e-12);
+        assert!(contact_line(&[], &PreshapeParams::default()).is_none());
+    }
+
+    #[test]
+    fn preshaping_opens_a_finger_wider_in_front_of_a_nearer_plane() {
+        let hand = BarrettHand::default();
+        let params = PreshapeParams::default();
+        let world_from_hand = Isometry3::identity();
+        let world_from_finger = hand.hand_from_finger(2, 0.0);
+        let angle = |y: f64| {
+            let ecvds: Vec<Ecvd> = face_at(y)
+                .iter()
+                .map(|e| e.transformed(&world_from_finger))
+                .collect();
+            preshape_angles(&hand, 0.0, &world_from_hand, &ecvds, &[0.5; 3], &params)[2]
+        };
+        let near = angle(0.045);
+        let far = angle(0.08);
+        assert!(
+            near < far - 0.05,
+            "near plane {near} rad, far plane {far} rad"
+        );
+        let tip = hand.tip_in_finger(near);
+        assert!((tip.y - 0.045).abs() < 1e-6, "the tip touches the plane");
+    }
+}
