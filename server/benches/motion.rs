@@ -1,5 +1,7 @@
 //! Criterion benchmark of the grasp planner: one full grasp (reach, hand turn, three fingers)
 //! among 1000 ECVDs, with detractors and preshaping (target: under 5 ms).
+// criterion_group! generates an undocumented public function.
+#![allow(missing_docs)]
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use grasplab::motion::generator::{ReachToGraspShape, reach_to_grasp};

@@ -54,7 +54,7 @@ pub fn from_json(text: &str) -> Result<Demonstration, DemonstrationError> {
         let q = match s.orientation {
             Some([w, x, y, z]) => {
                 let q = Quaternion::new(w, x, y, z);
-                if !(q.norm() > 1e-9) {
+                if q.norm().is_nan() || q.norm() <= 1e-9 {
                     return Err(DemonstrationError::Parse {
                         line: 0,
                         column: 0,
