@@ -130,14 +130,14 @@ pub struct Reach2d {
     pub path: Vec<[f64; 2]>,
 }
 
-/// Centre and radius of Figure 7's semicircle of goals, m.
-pub const FIGURE7_CENTRE: [f64; 2] = [1.0, 0.0];
-/// Radius of the semicircle, m.
-pub const FIGURE7_RADIUS: f64 = 0.5;
+/// Radius of Figure 7's semicircle of goals around the start, m.
+pub const FIGURE7_RADIUS: f64 = 1.0;
 
-/// Recomputes Figure 7: two synchronised DMPs (approach x_p, lateral y_p) trained on amplitude
-/// one — the lateral motion done by 60 % of the reach, the approach over all of it — run in the
-/// task frame of each goal on a semicircle, approaching its centre, with η = 0.25.
+/// Recomputes Figure 7: two synchronised DMPs trained on amplitude one — the approach DMP x_p
+/// over the whole reach, the sideways DMP y_p done by 60 % of it — run in the task frame of
+/// each goal on a semicircle around the start, every goal approached along world +y. The
+/// approach DMP uses the new amplitude (η = 0.25), the sideways one the standard rule (as the
+/// planner does by default).
 pub fn figure7() -> Vec<Reach2d> {
     let params = DmpParams::default();
     let basis = GaussianBasis::new(params.basis_count, params.alpha_x);
@@ -150,36 +150,32 @@ pub fn figure7() -> Vec<Reach2d> {
         learn_1d(&params, &basis, &approach_q),
         learn_1d(&params, &basis, &lateral_q),
     ];
+    let rules = [AmplitudeRule::Robust { eta: 0.25 }, AmplitudeRule::Standard];
     let clock = CanonicalSystem::new(params.alpha_x, TAU);
     let factor = clock.step_factor(DT);
     let steps = (HORIZON * TAU / DT).round() as usize;
-    let rule = AmplitudeRule::Robust { eta: 0.25 };
+    let approach = [0.0, 1.0];
     (0..9)
         .map(|i| {
-            let angle = std::f64::consts::PI * (0.5 + i as f64 / 8.0);
-            let goal = [
-                FIGURE7_CENTRE[0] + FIGURE7_RADIUS * angle.cos(),
-                FIGURE7_CENTRE[1] + FIGURE7_RADIUS * angle.sin(),
-            ];
-            let approach = [-angle.cos(), -angle.sin()];
+            let angle = std::f64::consts::PI * i as f64 / 8.0;
+            let goal = [FIGURE7_RADIUS * angle.cos(), FIGURE7_RADIUS * angle.sin()];
             let frame = TaskFrame::new(
                 Point3::origin(),
                 Point3::new(goal[0], goal[1], 0.0),
                 Unit::new_normalize(Vector3::new(approach[0], approach[1], 0.0)),
             );
             let g = frame.point_in_task(&Point3::new(goal[0], goal[1], 0.0));
+            let g = [g.x, g.y];
             let a = [
-                dmps[0].amplitude(rule, 0.0, g.x),
-                dmps[1].amplitude(rule, 0.0, g.y),
+                dmps[0].amplitude(rules[0], 0.0, g[0]),
+                dmps[1].amplitude(rules[1], 0.0, g[1]),
             ];
             let mut state = [DmpState::default(); 2];
             let mut x = 1.0;
             let mut path = vec![[0.0, 0.0]];
             for _ in 0..steps {
                 for d in 0..2 {
-                    let goal_d = if d == 0 { g.x } else { g.y };
-                    state[d] =
-                        dmps[d].step(&basis, &params, state[d], x, TAU, goal_d, a[d], 0.0, DT);
+                    state[d] = dmps[d].step(&basis, &params, state[d], x, TAU, g[d], a[d], 0.0, DT);
                 }
                 x *= factor;
                 let p = frame.point_in_world(&Vector3::new(state[0].y, state[1].y, 0.0));
@@ -295,13 +291,13 @@ fn draw_figure7<DB: DrawingBackend>(
     root.fill(&WHITE).map_err(e)?;
     let mut chart = ChartBuilder::on(&root)
         .caption(
-            "Reaches to goals on a semicircle (η = 0.25)",
+            "Reaches to goals on a semicircle, approach along +y (η = 0.25)",
             ("sans-serif", 18),
         )
         .margin(10)
         .x_label_area_size(35)
         .y_label_area_size(45)
-        .build_cartesian_2d(-0.3..1.2, -0.75..0.75)
+        .build_cartesian_2d(-1.3..1.3, -0.6..1.3)
         .map_err(e)?;
     chart
         .configure_mesh()
@@ -313,11 +309,8 @@ fn draw_figure7<DB: DrawingBackend>(
     let grey = RGBColor(190, 190, 190);
     let circle: Vec<(f64, f64)> = (0..=64)
         .map(|k| {
-            let a = std::f64::consts::PI * (0.5 + k as f64 / 64.0);
-            (
-                FIGURE7_CENTRE[0] + FIGURE7_RADIUS * a.cos(),
-                FIGURE7_CENTRE[1] + FIGURE7_RADIUS * a.sin(),
-            )
+            let a = std::f64::consts::PI * k as f64 / 64.0;
+            (FIGURE7_RADIUS * a.cos(), FIGURE7_RADIUS * a.sin())
         })
         .collect();
     chart
@@ -325,8 +318,8 @@ fn draw_figure7<DB: DrawingBackend>(
         .map_err(e)?;
     for r in reaches {
         let back = (
-            r.goal[0] - 0.25 * r.approach[0],
-            r.goal[1] - 0.25 * r.approach[1],
+            r.goal[0] - 0.3 * r.approach[0],
+            r.goal[1] - 0.3 * r.approach[1],
         );
         chart
             .draw_series(LineSeries::new(
@@ -363,7 +356,7 @@ pub fn write_all(out_dir: &Path) -> Result<Vec<PathBuf>, FigureError> {
     let fig7 = figure7();
     let mut written = Vec::new();
     let size6 = (800, 700);
-    let size7 = (700, 700);
+    let size7 = (760, 560);
     let p = out_dir.join("figure6.png");
     draw_figure6(BitMapBackend::new(&p, size6).into_drawing_area(), &fig6).map_err(draw_err(&p))?;
     written.push(p);

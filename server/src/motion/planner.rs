@@ -34,6 +34,13 @@ pub struct PlanRequest<'a> {
 pub struct PlanParams {
     /// Amplitude rule of every DMP (default robust, η = `0.25`).
     pub amplitude: AmplitudeRule,
+    /// Amplitude rule of the sideways reaching DMPs along y_p and z_p (default standard).
+    ///
+    /// y_p is built so that the sideways displacement is never negative, so the standard rule
+    /// cannot mirror the motion; it scales the demonstrated sideways motion with the sideways
+    /// distance, where the robust rule would add a sideways swing of about the demonstrated size
+    /// to a grasp straight ahead. Set it to the robust rule to apply Sec. 3.2 to every axis.
+    pub lateral_amplitude: AmplitudeRule,
     /// Duration τ of the motion, s (default: the demonstration's duration).
     pub duration: Option<f64>,
     /// Fixed integration step, s (default `0.01`).
@@ -54,6 +61,7 @@ impl Default for PlanParams {
     fn default() -> Self {
         Self {
             amplitude: AmplitudeRule::default(),
+            lateral_amplitude: AmplitudeRule::Standard,
             duration: None,
             dt: 0.01,
             horizon: 1.5,
@@ -120,8 +128,14 @@ pub fn plan(
     let task_from_world = world_from_task.inverse();
     let goal_in_task = frame.point_in_task(&goal);
     let reach = skill.reach_in_task();
-    let amplitude: [f64; 3] =
-        std::array::from_fn(|i| reach[i].amplitude(params.amplitude, 0.0, goal_in_task[i]));
+    let amplitude: [f64; 3] = std::array::from_fn(|i| {
+        let rule = if i == 0 {
+            params.amplitude
+        } else {
+            params.lateral_amplitude
+        };
+        reach[i].amplitude(rule, 0.0, goal_in_task[i])
+    });
 
     // Fingers: one DMP per finger of the hand, goals from the preshape (Sec. 3.1).
     let fingers = finger_dmps(skill, hand)?;
