@@ -1,20 +1,33 @@
 //! The `grasplab` command: runs the lab server, benchmarks and figure generators.
 
-use std::path::PathBuf;
-
 use anyhow::Context;
 use clap::{Parser, Subcommand};
+use grasplab::http::{AppState, app};
+use grasplab::lab::Learners;
+use grasplab::store::Store;
+use std::net::SocketAddr;
+use std::path::PathBuf;
+use std::sync::Arc;
 
-/// GraspLab: learning robot grasps with an active learner and a reactive controller.
-#[derive(Parser)]
-#[command(name = "grasplab", version)]
+/// GraspLab: a robot learns to grasp novel objects by trial and error.
+#[derive(Debug, Parser)]
+#[command(name = "grasplab", version, about)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
 }
 
-#[derive(Subcommand)]
+#[derive(Debug, Subcommand)]
 enum Command {
+    /// Run the lab server (REST API under /api).
+    Serve {
+        /// Address to listen on; the default is loopback only.
+        #[arg(long, default_value = "127.0.0.1:8080")]
+        addr: SocketAddr,
+        /// Directory of the SQLite database and uploads.
+        #[arg(long, default_value = "./lab-data")]
+        data_dir: PathBuf,
+    },
     /// Reproduce figures of the paper.
     Figures {
         #[command(subcommand)]
@@ -27,7 +40,7 @@ enum Command {
     },
 }
 
-#[derive(Subcommand)]
+#[derive(Debug, Subcommand)]
 enum FigureCommand {
     /// Figures 6 and 7: DMP amplitude generalisation and reaches to goals on a semicircle.
     Dmp {
@@ -37,7 +50,7 @@ enum FigureCommand {
     },
 }
 
-#[derive(Subcommand)]
+#[derive(Debug, Subcommand)]
 enum DemonstrationCommand {
     /// Write the synthetic reach-to-grasp demonstration (the one in scenes/demonstrations/) as CSV.
     Generate {
@@ -48,7 +61,15 @@ enum DemonstrationCommand {
 }
 
 fn main() -> anyhow::Result<()> {
+    tracing_subscriber::fmt()
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env()
+                .unwrap_or_else(|_| "info,tower_http=warn".into()),
+        )
+        .with_writer(std::io::stderr)
+        .init();
     match Cli::parse().command {
+        Command::Serve { addr, data_dir } => serve(addr, data_dir),
         Command::Figures {
             figure: FigureCommand::Dmp { out },
         } => {
@@ -57,6 +78,7 @@ fn main() -> anyhow::Result<()> {
             for path in written {
                 println!("{}", path.display());
             }
+            Ok(())
         }
         Command::Demonstrations {
             command: DemonstrationCommand::Generate { out },
@@ -64,7 +86,53 @@ fn main() -> anyhow::Result<()> {
             let csv = grasplab::motion::generator::reach_to_grasp_csv();
             std::fs::write(&out, csv).with_context(|| format!("writing {}", out.display()))?;
             println!("{}", out.display());
+            Ok(())
         }
     }
-    Ok(())
+}
+
+fn serve(addr: SocketAddr, data_dir: PathBuf) -> anyhow::Result<()> {
+    let store = Store::open(&data_dir)
+        .with_context(|| format!("opening the database in {}", data_dir.display()))?;
+    let learners = Learners::load(Arc::new(store)).context("loading the stored learners")?;
+    tracing::info!(learners = learners.len(), data_dir = %data_dir.display(), "state loaded");
+    let state = AppState {
+        learners: Arc::new(learners),
+        started: std::time::Instant::now(),
+    };
+    let runtime = tokio::runtime::Runtime::new().context("starting the async runtime")?;
+    runtime.block_on(async move {
+        let listener = tokio::net::TcpListener::bind(addr)
+            .await
+            .with_context(|| format!("binding {addr}"))?;
+        let local = listener.local_addr()?;
+        // Scripts and the api-tests read this line to learn the port when --addr has port 0.
+        println!("grasplab listening on http://{local}");
+        tracing::info!(%local, "listening");
+        axum::serve(listener, app(state))
+            .with_graceful_shutdown(shutdown_signal())
+            .await
+            .context("serving")?;
+        tracing::info!("shut down cleanly");
+        Ok(())
+    })
+}
+
+async fn shutdown_signal() {
+    let ctrl_c = async {
+        let _ = tokio::signal::ctrl_c().await;
+    };
+    #[cfg(unix)]
+    let term = async {
+        if let Ok(mut s) = tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate())
+        {
+            s.recv().await;
+        }
+    };
+    #[cfg(not(unix))]
+    let term = std::future::pending::<()>();
+    tokio::select! {
+        _ = ctrl_c => {},
+        _ = term => {},
+    }
 }
