@@ -3,7 +3,7 @@
 use anyhow::Context;
 use clap::{Parser, Subcommand};
 use grasplab::http::{AppState, app};
-use grasplab::lab::Learners;
+use grasplab::lab::{Demonstrations, Learners};
 use grasplab::store::Store;
 use std::net::SocketAddr;
 use std::path::PathBuf;
@@ -94,10 +94,14 @@ fn main() -> anyhow::Result<()> {
 fn serve(addr: SocketAddr, data_dir: PathBuf) -> anyhow::Result<()> {
     let store = Store::open(&data_dir)
         .with_context(|| format!("opening the database in {}", data_dir.display()))?;
-    let learners = Learners::load(Arc::new(store)).context("loading the stored learners")?;
+    let store = Arc::new(store);
+    let learners = Learners::load(store.clone()).context("loading the stored learners")?;
+    let demonstrations =
+        Demonstrations::load(store).context("loading the stored demonstrations")?;
     tracing::info!(learners = learners.len(), data_dir = %data_dir.display(), "state loaded");
     let state = AppState {
         learners: Arc::new(learners),
+        demonstrations: Arc::new(demonstrations),
         started: std::time::Instant::now(),
     };
     let runtime = tokio::runtime::Runtime::new().context("starting the async runtime")?;

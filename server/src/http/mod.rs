@@ -3,14 +3,16 @@
 //! Only this module knows the wire format; handlers translate DTOs to lab calls and run any
 //! blocking work (search, SQLite commits) on the blocking pool.
 
+mod demonstrations;
 mod error;
 mod health;
 mod json;
 mod learners;
+mod motions;
 
 pub use error::{ApiError, ErrorBody};
 
-use crate::lab::Learners;
+use crate::lab::{Demonstrations, Learners};
 use axum::Router;
 use axum::extract::DefaultBodyLimit;
 use std::sync::Arc;
@@ -27,6 +29,8 @@ pub const MAX_BODY_BYTES: usize = 8 * 1024 * 1024;
 pub struct AppState {
     /// The hosted learners.
     pub learners: Arc<Learners>,
+    /// The uploaded demonstrations and their skills.
+    pub demonstrations: Arc<Demonstrations>,
     /// When the server started.
     pub started: Instant,
 }
@@ -46,6 +50,12 @@ fn routes() -> OpenApiRouter<AppState> {
         .routes(routes!(learners::ask))
         .routes(routes!(learners::tell))
         .routes(routes!(learners::merit))
+        .routes(routes!(
+            demonstrations::upload_demonstration,
+            demonstrations::list_demonstrations
+        ))
+        .routes(routes!(demonstrations::get_demonstration))
+        .routes(routes!(motions::plan_motion))
 }
 
 /// The OpenAPI document of every route.
@@ -82,7 +92,8 @@ mod tests {
     fn test_app() -> Router {
         let store = Arc::new(Store::in_memory().unwrap());
         app(AppState {
-            learners: Arc::new(Learners::load(store).unwrap()),
+            learners: Arc::new(Learners::load(store.clone()).unwrap()),
+            demonstrations: Arc::new(Demonstrations::load(store).unwrap()),
             started: Instant::now(),
         })
     }

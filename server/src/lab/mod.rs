@@ -3,6 +3,10 @@
 //! Each change is committed to the store before it touches the in-memory state, so an answer
 //! the caller receives always describes durable data.
 
+mod demonstrations;
 mod learners;
 
+pub use demonstrations::{
+    DemonstrationId, DemonstrationLabError, DemonstrationView, Demonstrations,
+};
 pub use learners::{CreateLearner, LabError, LearnerId, LearnerView, Learners};

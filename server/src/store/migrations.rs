@@ -21,6 +21,14 @@ const MIGRATIONS: &[&str] = &[
         created_at  TEXT NOT NULL,
         PRIMARY KEY (learner_id, seq)
     );",
+    // 2: uploaded grasp demonstrations (the file as sent; the DMP is relearned on load).
+    "CREATE TABLE demonstrations (
+        id          TEXT PRIMARY KEY,
+        created_at  TEXT NOT NULL,
+        file_name   TEXT NOT NULL,
+        format      TEXT NOT NULL CHECK (format IN ('csv', 'json', 'c3d')),
+        content     BLOB NOT NULL
+    );",
 ];
 
 /// Newest schema version this build knows.

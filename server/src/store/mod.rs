@@ -3,9 +3,11 @@
 //! Every write is one transaction, committed (WAL, `synchronous = FULL`) before the call
 //! returns, so whatever the server acknowledged survives a kill at any moment.
 
+mod demonstrations;
 mod learners;
 mod migrations;
 
+pub use demonstrations::DemonstrationRecord;
 pub use learners::{LearnerRecord, ObservationRecord, ObservationSource, now_rfc3339};
 
 use std::path::Path;
