@@ -44,8 +44,12 @@ impl Default for DetractorParams {
     }
 }
 
-/// Log-weights below the largest by more than this are dropped (their weight is below e⁻⁴⁰).
-const LOG_WEIGHT_CUTOFF: f64 = 40.0;
+/// Log-weights below the largest by more than this are dropped (their weight is below e⁻²⁵,
+/// about 1e-11 of the nearest edge's).
+const LOG_WEIGHT_CUTOFF: f64 = 25.0;
+
+/// Below this strength v(x) a field is not evaluated: its push would be under 1e-4 of full.
+pub const MIN_STRENGTH: f64 = 1e-4;
 
 /// The strength v(x) = Σ ψ_i w_i x / Σ ψ_i of Sec. 3.3, with weights chosen so that v follows a
 /// profile over the progress t/τ of the motion.
@@ -60,10 +64,11 @@ impl Strength {
         Self::from_profile(basis, clock, |p| 1.0 - smooth_step((p - 0.7) / 0.2))
     }
 
-    /// Strength for the fingers: weak early, full during the last 30 % of the motion, zero at its end.
+    /// Strength for the fingers: off during the first half of the motion, rising to full by 70 %,
+    /// full during the last 30 % of the motion and back to zero at its end.
     pub fn fingers(basis: &GaussianBasis, clock: &CanonicalSystem) -> Self {
         Self::from_profile(basis, clock, |p| {
-            0.2 + 0.8 * smooth_step((p - 0.55) / 0.15) - smooth_step((p - 0.9) / 0.1)
+            smooth_step((p - 0.5) / 0.2) - smooth_step((p - 0.9) / 0.1)
         })
     }
 

@@ -217,13 +217,17 @@ pub fn plan(
     record(&mut out, 0, pose, &finger_state);
     for k in 1..=steps {
         // Reach (Eq. 3 plus the detractor of Sec. 3.3, in the task frame).
+        let v_r = if detract.is_some() {
+            reach_strength.at(basis, x)
+        } else {
+            0.0
+        };
         let push_in_task = match &detract {
-            Some(d) => {
-                let v = reach_strength.at(basis, x);
+            Some(d) if v_r > detractor::MIN_STRENGTH => {
                 let q = Point3::from(pose.translation.vector);
-                task_from_world * detractor::reaching_field(&q, ecvds, d, &mut scratch) * v
+                task_from_world * detractor::reaching_field(&q, ecvds, d, &mut scratch) * v_r
             }
-            None => Vector3::zeros(),
+            _ => Vector3::zeros(),
         };
         for i in 0..3 {
             reach_state[i] = reach[i].step(
@@ -250,7 +254,7 @@ pub fn plan(
         };
         for f in 0..fingers.len() {
             let open_push = match &detract {
-                Some(d) if v_f > 1e-9 => {
+                Some(d) if v_f > detractor::MIN_STRENGTH => {
                     let world_from_finger = pose * hand_from_finger[f];
                     let tip = world_from_finger * hand.tip_in_finger(finger_state[f].y);
                     let r: Matrix3<f64> = *world_from_finger.rotation.to_rotation_matrix().matrix();
