@@ -25,9 +25,9 @@ pub struct DetractorParams {
     pub reach_width: f64,
     /// h of the finger weights along the finger frame's x, y, z, 1/m² (default `[400, 400, 1100]`).
     pub finger_weight_scales: [f64; 3],
-    /// ρ, scale of the finger sigmoid, rad (default `150`).
+    /// ρ, scale of the finger sigmoid, rad (default `200`).
     pub finger_scale: f64,
-    /// σ_c² of the finger sigmoid `ρ(1 + exp(d/σ_c²))⁻¹`, m (default `0.01`).
+    /// σ_c² of the finger sigmoid `ρ(1 + exp(d/σ_c²))⁻¹`, m (default `0.02`).
     pub finger_edge_length: f64,
 }
 
@@ -38,8 +38,8 @@ impl Default for DetractorParams {
             reach_scale: 2.0,
             reach_width: 0.05,
             finger_weight_scales: [400.0, 400.0, 1100.0],
-            finger_scale: 150.0,
-            finger_edge_length: 0.01,
+            finger_scale: 200.0,
+            finger_edge_length: 0.02,
         }
     }
 }
@@ -210,7 +210,7 @@ mod tests {
         let mut s = Scratch::default();
         let r = Matrix3::identity();
         let on = finger_field(&Point3::origin(), &r, &edge, &params, &mut s);
-        let off = finger_field(&Point3::new(0.05, 0.0, 0.0), &r, &edge, &params, &mut s);
+        let off = finger_field(&Point3::new(0.1, 0.0, 0.0), &r, &edge, &params, &mut s);
         assert!((on - params.finger_scale / 4.0).abs() < 1e-9);
         assert!(off > 0.0 && off < 0.1 * on);
     }

@@ -510,6 +510,64 @@ mod tests {
         assert!(dp < 1e-3 && dq < 0.01 && df < 0.01, "{dp} {dq} {df}");
     }
 
+    #[test]
+    fn finger_detractor_opens_the_fingers_near_edges_and_they_still_reach_their_goals() {
+        let skill = skill();
+        let hand = BarrettHand::default();
+        let grasp = pose(
+            [0.55, 0.05, 0.20],
+            UnitQuaternion::from_euler_angles(0.0, std::f64::consts::FRAC_PI_2, 0.0),
+        );
+        // Edges of an object face a finger length in front of the palm.
+        let mut ecvds = Vec::new();
+        for i in 0..=12 {
+            for j in 0..=12 {
+                let (y, z) = (-0.06 + 0.01 * i as f64, 0.14 + 0.01 * j as f64);
+                ecvds.push(Ecvd::new(Point3::new(0.645, 0.05 + y, z), Vector3::y()).unwrap());
+            }
+        }
+        let request = PlanRequest {
+            world_from_hand_start: start(),
+            world_from_hand_grasp: grasp,
+            ecvds_in_world: &ecvds,
+            finger_start: None,
+        };
+        let goals = Some(vec![0.5; 3]);
+        let with = plan(
+            &skill,
+            &request,
+            &PlanParams {
+                finger_goals: goals.clone(),
+                ..PlanParams::default()
+            },
+            &hand,
+        )
+        .unwrap();
+        let without = plan(
+            &skill,
+            &request,
+            &PlanParams {
+                finger_goals: goals,
+                detractors: None,
+                ..PlanParams::default()
+            },
+            &hand,
+        )
+        .unwrap();
+        let opened = with
+            .finger_angles
+            .iter()
+            .zip(&without.finger_angles)
+            .flat_map(|(a, b)| a.iter().zip(b).map(|(a, b)| b - a))
+            .fold(f64::MIN, f64::max);
+        assert!(
+            opened > 0.02,
+            "the detractor opened a finger by {opened} rad at most"
+        );
+        let (_, _, df) = final_errors(&with, &grasp);
+        assert!(df < 0.01, "finger error {df} rad");
+    }
+
     fn config() -> Config {
         Config {
             cases: 24,
