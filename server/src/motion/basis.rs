@@ -53,6 +53,14 @@ impl GaussianBasis {
         out
     }
 
+    /// The same sum from activations `psi` computed once for phase `x` (the shared clock lets
+    /// every DMP of a step reuse them).
+    pub fn weighted_sum_from(psi: &[f64], x: f64, weights: &[f64]) -> f64 {
+        let den: f64 = psi.iter().sum();
+        let num: f64 = psi.iter().zip(weights).map(|(p, w)| p * w).sum();
+        if den > 1e-300 { num * x / den } else { 0.0 }
+    }
+
     /// `Σ ψ_j(x) w_j x / Σ ψ_i(x)`: the forcing term of Eq. (3) and the strength v(x) of Sec. 3.3.
     pub fn weighted_sum(&self, x: f64, weights: &[f64]) -> f64 {
         let mut num = 0.0;
@@ -79,6 +87,8 @@ mod tests {
         let w = vec![2.0; 20];
         for x in [1.0, 0.5, 0.1, 0.02] {
             assert!((b.weighted_sum(x, &w) - 2.0 * x).abs() < 1e-12);
+            let psi = b.activations(x);
+            assert!((GaussianBasis::weighted_sum_from(&psi, x, &w) - 2.0 * x).abs() < 1e-12);
         }
     }
 }

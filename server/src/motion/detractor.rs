@@ -92,6 +92,11 @@ impl Strength {
     pub fn at(&self, basis: &GaussianBasis, x: f64) -> f64 {
         basis.weighted_sum(x, &self.weights)
     }
+
+    /// v(x) from activations `psi` of phase `x`.
+    pub fn at_from(&self, psi: &[f64], x: f64) -> f64 {
+        GaussianBasis::weighted_sum_from(psi, x, &self.weights)
+    }
 }
 
 /// 0 below 0, 1 above 1, a cubic in between.

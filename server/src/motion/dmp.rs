@@ -150,6 +150,34 @@ impl Dmp {
         }
     }
 
+    /// One fixed step like [`step`](Self::step), with the activations `psi` of phase `x`
+    /// computed once for every DMP of the motion.
+    #[allow(clippy::too_many_arguments)]
+    pub fn step_with(
+        &self,
+        params: &DmpParams,
+        psi: &[f64],
+        state: DmpState,
+        x: f64,
+        tau: f64,
+        goal: f64,
+        amplitude: f64,
+        external: f64,
+        dt: f64,
+    ) -> DmpState {
+        let f = GaussianBasis::weighted_sum_from(psi, x, &self.weights);
+        let ydd = (params.alpha_z * (params.beta_z * (goal - state.y) - tau * state.yd)
+            + amplitude * f
+            + external)
+            / (tau * tau);
+        let yd = state.yd + ydd * dt;
+        DmpState {
+            y: state.y + yd * dt,
+            yd,
+            ydd,
+        }
+    }
+
     /// Integrates from `start` (at rest) to `goal` over `steps` fixed steps of `dt` seconds with
     /// no detractor; returns the positions at `t = 0, dt, …, steps·dt`.
     #[allow(clippy::too_many_arguments)]

@@ -90,6 +90,15 @@ impl OrientationDmp {
         )
     }
 
+    /// The forcing term from activations `psi` of phase `x`, in the task frame.
+    pub fn forcing_in_task_from(&self, psi: &[f64], x: f64) -> Vector3<f64> {
+        Vector3::new(
+            GaussianBasis::weighted_sum_from(psi, x, &self.weights[0]),
+            GaussianBasis::weighted_sum_from(psi, x, &self.weights[1]),
+            GaussianBasis::weighted_sum_from(psi, x, &self.weights[2]),
+        )
+    }
+
     /// One fixed step of `dt` seconds towards `goal` with the forcing term `forcing_in_world`.
     pub fn step(
         params: &DmpParams,

@@ -215,10 +215,13 @@ pub fn plan(
     };
     let mut pose = pose_of(&reach_state, turn.world_from_hand);
     record(&mut out, 0, pose, &finger_state);
+    let mut psi = vec![0.0; basis.len()];
     for k in 1..=steps {
+        // One set of activations per step serves every DMP: they share the clock.
+        basis.activations_into(x, &mut psi);
         // Reach (Eq. 3 plus the detractor of Sec. 3.3, in the task frame).
         let v_r = if detract.is_some() {
-            reach_strength.at(basis, x)
+            reach_strength.at_from(&psi, x)
         } else {
             0.0
         };
@@ -230,9 +233,9 @@ pub fn plan(
             _ => Vector3::zeros(),
         };
         for i in 0..3 {
-            reach_state[i] = reach[i].step(
-                basis,
+            reach_state[i] = reach[i].step_with(
                 &dmp_params,
+                &psi,
                 reach_state[i],
                 x,
                 tau,
@@ -244,11 +247,11 @@ pub fn plan(
         }
         // Hand orientation: the forcing learned in the demonstration's task frame, replayed in
         // this one.
-        let forcing = world_from_task * skill.orientation().forcing_in_task(basis, x);
+        let forcing = world_from_task * skill.orientation().forcing_in_task_from(&psi, x);
         turn = OrientationDmp::step(&dmp_params, turn, tau, &goal_rotation, &forcing, params.dt);
         // Fingers: the detractor opens them (it lowers the proximal angle).
         let v_f = if detract.is_some() {
-            finger_strength.at(basis, x)
+            finger_strength.at_from(&psi, x)
         } else {
             0.0
         };
@@ -262,9 +265,9 @@ pub fn plan(
                 }
                 _ => 0.0,
             };
-            finger_state[f] = fingers[f].step(
-                basis,
+            finger_state[f] = fingers[f].step_with(
                 &dmp_params,
+                &psi,
                 finger_state[f],
                 x,
                 tau,
