@@ -29,6 +29,8 @@ pub fn binary() -> PathBuf {
 /// A running server process on a free loopback port, killed when dropped.
 pub struct Server {
     child: Child,
+    /// The data directory when the server owns a temporary one.
+    _data: Option<tempfile::TempDir>,
     /// Base URL, e.g. `http://127.0.0.1:40123`.
     pub url: String,
     agent: ureq::Agent,
@@ -60,7 +62,70 @@ impl Server {
             .timeout_global(Some(Duration::from_secs(60)))
             .build()
             .into();
-        Self { child, url, agent }
+        Self {
+            child,
+            _data: None,
+            url,
+            agent,
+        }
+    }
+
+    /// Starts a server with a fresh temporary data directory that lives as long as it does.
+    pub fn start_temp() -> Self {
+        let data = tempfile::tempdir().expect("temporary data directory");
+        let mut server = Self::start(data.path());
+        server._data = Some(data);
+        server
+    }
+
+    /// GET returning the status and the raw body.
+    pub fn get_bytes(&self, path: &str) -> (u16, Vec<u8>) {
+        let mut res = self
+            .agent
+            .get(format!("{}{path}", self.url))
+            .call()
+            .unwrap_or_else(|e| panic!("GET {path}: {e}"));
+        let status = res.status().as_u16();
+        let body = res
+            .body_mut()
+            .with_config()
+            .limit(64 * 1024 * 1024)
+            .read_to_vec()
+            .unwrap_or_default();
+        (status, body)
+    }
+
+    /// POST of a raw body with a content type, returning the status and the JSON answer.
+    pub fn post_bytes(&self, path: &str, content_type: &str, body: &[u8]) -> (u16, Value) {
+        let mut res = self
+            .agent
+            .post(format!("{}{path}", self.url))
+            .header("content-type", content_type)
+            .send(body)
+            .unwrap_or_else(|e| panic!("POST {path}: {e}"));
+        let status = res.status().as_u16();
+        let bytes = res
+            .body_mut()
+            .with_config()
+            .limit(64 * 1024 * 1024)
+            .read_to_vec()
+            .unwrap_or_default();
+        (
+            status,
+            serde_json::from_slice(&bytes).unwrap_or(Value::Null),
+        )
+    }
+
+    /// POST of one file as the `file` part of a multipart form.
+    pub fn upload(&self, path: &str, file_name: &str, content: &[u8]) -> (u16, Value) {
+        let mut body = format!(
+            "--XBOUNDARY\r\nContent-Disposition: form-data; name=\"file\"; filename=\"{file_name}\"\r\n\
+             Content-Type: application/octet-stream\r\n\r\n"
+        )
+        .into_bytes();
+        body.extend_from_slice(content);
+        body.extend_from_slice(b"\r\n--XBOUNDARY--\r\n");
+        self.post_bytes(path, "multipart/form-data; boundary=XBOUNDARY", &body)
     }
 
     /// Kills the process with SIGKILL (no clean shutdown) and waits for it to end.

@@ -1,97 +1,18 @@
 //! Black-box tests of the scene and ECVD routes against the real `grasplab serve` binary.
-//!
-//! The binary must be built first (`cargo build -p grasplab --bin grasplab`); it is looked up
-//! beside this test's executable in the target directory.
 
-use std::io::{BufRead, BufReader};
-use std::process::{Child, Command, Stdio};
-
+use api_tests::Server;
 use serde_json::{Value, json};
 
-/// A running server on a free loopback port with a temporary data directory; killed on drop.
-struct Server {
-    child: Child,
-    base: String,
-    _data: tempfile::TempDir,
-}
-
-impl Drop for Server {
-    fn drop(&mut self) {
-        let _ = self.child.kill();
-        let _ = self.child.wait();
-    }
-}
-
-fn binary() -> std::path::PathBuf {
-    let exe = std::env::current_exe().expect("test executable path");
-    // target/debug/deps/scenes-HASH -> target/debug/grasplab
-    let bin = exe
-        .parent()
-        .and_then(|deps| deps.parent())
-        .expect("target directory")
-        .join(format!("grasplab{}", std::env::consts::EXE_SUFFIX));
-    assert!(
-        bin.is_file(),
-        "{} is missing: run `cargo build -p grasplab --bin grasplab` first",
-        bin.display()
-    );
-    bin
-}
-
 fn start() -> Server {
-    let data = tempfile::tempdir().expect("temporary data directory");
-    let mut child = Command::new(binary())
-        .args(["serve", "--addr", "127.0.0.1:0", "--data-dir"])
-        .arg(data.path())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::null())
-        .spawn()
-        .expect("start grasplab");
-    let stdout = child.stdout.take().expect("piped stdout");
-    let mut line = String::new();
-    BufReader::new(stdout)
-        .read_line(&mut line)
-        .expect("read the listening line");
-    let base = line
-        .trim()
-        .strip_prefix("grasplab listening on ")
-        .unwrap_or_else(|| panic!("unexpected first line {line:?}"))
-        .to_owned();
-    Server {
-        child,
-        base,
-        _data: data,
-    }
-}
-
-fn agent() -> ureq::Agent {
-    ureq::Agent::config_builder()
-        .http_status_as_error(false)
-        .build()
-        .into()
+    Server::start_temp()
 }
 
 fn get(server: &Server, path: &str) -> (u16, Vec<u8>) {
-    let mut res = agent()
-        .get(format!("{}{path}", server.base))
-        .call()
-        .expect("request");
-    let status = res.status().as_u16();
-    (status, res.body_mut().read_to_vec().expect("body"))
+    server.get_bytes(path)
 }
 
 fn post(server: &Server, path: &str, content_type: &str, body: Vec<u8>) -> (u16, Value) {
-    let mut res = agent()
-        .post(format!("{}{path}", server.base))
-        .header("content-type", content_type)
-        .send(&body[..])
-        .expect("request");
-    let status = res.status().as_u16();
-    let bytes = res.body_mut().read_to_vec().expect("body");
-    (
-        status,
-        serde_json::from_slice(&bytes).unwrap_or(Value::Null),
-    )
+    server.post_bytes(path, content_type, &body)
 }
 
 fn as_json(bytes: &[u8]) -> Value {

@@ -6,6 +6,7 @@
 pub mod http;
 pub mod lab;
 pub mod learner;
+pub mod motion;
 pub mod perception;
 pub mod scene;
 pub mod store;

@@ -3,7 +3,6 @@
 use anyhow::Context;
 use clap::{Parser, Subcommand};
 use grasplab::http::{AppState, app};
-use grasplab::lab::Learners;
 use grasplab::scene::SceneLibrary;
 use grasplab::store::Store;
 use std::net::SocketAddr;
@@ -32,6 +31,36 @@ enum Command {
         #[arg(long)]
         scenes_dir: Option<PathBuf>,
     },
+    /// Reproduce figures of the paper.
+    Figures {
+        #[command(subcommand)]
+        figure: FigureCommand,
+    },
+    /// Work with grasp demonstrations.
+    Demonstrations {
+        #[command(subcommand)]
+        command: DemonstrationCommand,
+    },
+}
+
+#[derive(Debug, Subcommand)]
+enum FigureCommand {
+    /// Figures 6 and 7: DMP amplitude generalisation and reaches to goals on a semicircle.
+    Dmp {
+        /// Directory to write figure6/figure7 .png and .svg into.
+        #[arg(long)]
+        out: PathBuf,
+    },
+}
+
+#[derive(Debug, Subcommand)]
+enum DemonstrationCommand {
+    /// Write the synthetic reach-to-grasp demonstration (the one in scenes/demonstrations/) as CSV.
+    Generate {
+        /// The CSV file to write.
+        #[arg(long)]
+        out: PathBuf,
+    },
 }
 
 fn main() -> anyhow::Result<()> {
@@ -48,21 +77,38 @@ fn main() -> anyhow::Result<()> {
             data_dir,
             scenes_dir,
         } => serve(addr, data_dir, scenes_dir),
+        Command::Figures {
+            figure: FigureCommand::Dmp { out },
+        } => {
+            let written = grasplab::motion::figures::write_all(&out)
+                .with_context(|| format!("writing the DMP figures into {}", out.display()))?;
+            for path in written {
+                println!("{}", path.display());
+            }
+            Ok(())
+        }
+        Command::Demonstrations {
+            command: DemonstrationCommand::Generate { out },
+        } => {
+            let csv = grasplab::motion::generator::reach_to_grasp_csv();
+            std::fs::write(&out, csv).with_context(|| format!("writing {}", out.display()))?;
+            println!("{}", out.display());
+            Ok(())
+        }
     }
 }
 
 fn serve(addr: SocketAddr, data_dir: PathBuf, scenes_dir: Option<PathBuf>) -> anyhow::Result<()> {
     let store = Store::open(&data_dir)
         .with_context(|| format!("opening the database in {}", data_dir.display()))?;
-    let learners = Learners::load(Arc::new(store)).context("loading the stored learners")?;
-    tracing::info!(learners = learners.len(), data_dir = %data_dir.display(), "state loaded");
     let scenes_dir = scenes_dir
         .unwrap_or_else(|| std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenes"));
-    let state = AppState {
-        learners: Arc::new(learners),
-        started: std::time::Instant::now(),
-        scenes: Arc::new(SceneLibrary::new(scenes_dir, Some(&data_dir))),
-    };
+    let state = AppState::load(
+        Arc::new(store),
+        SceneLibrary::new(scenes_dir, Some(&data_dir)),
+    )
+    .map_err(|e| anyhow::anyhow!("loading the stored learners and demonstrations: {e}"))?;
+    tracing::info!(learners = state.learners.len(), data_dir = %data_dir.display(), "state loaded");
     let runtime = tokio::runtime::Runtime::new().context("starting the async runtime")?;
     runtime.block_on(async move {
         let listener = tokio::net::TcpListener::bind(addr)

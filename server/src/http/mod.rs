@@ -3,15 +3,17 @@
 //! Only this module knows the wire format; handlers translate DTOs to lab calls and run any
 //! blocking work (search, SQLite commits) on the blocking pool.
 
+mod demonstrations;
 mod error;
 mod health;
 mod json;
 mod learners;
+mod motions;
 mod scenes;
 
 pub use error::{ApiError, ErrorBody};
 
-use crate::lab::Learners;
+use crate::lab::{Demonstrations, Learners};
 use crate::scene::SceneLibrary;
 use axum::Router;
 use axum::extract::DefaultBodyLimit;
@@ -29,10 +31,27 @@ pub const MAX_BODY_BYTES: usize = 8 * 1024 * 1024;
 pub struct AppState {
     /// The hosted learners.
     pub learners: Arc<Learners>,
+    /// The uploaded demonstrations and their skills.
+    pub demonstrations: Arc<Demonstrations>,
     /// When the server started.
     pub started: Instant,
     /// Shipped and uploaded scenes.
     pub scenes: Arc<SceneLibrary>,
+}
+
+impl AppState {
+    /// Loads every hosted learner and demonstration from `store`, with `scenes` to serve.
+    pub fn load(
+        store: Arc<crate::store::Store>,
+        scenes: SceneLibrary,
+    ) -> Result<Self, Box<dyn std::error::Error + Send + Sync>> {
+        Ok(Self {
+            learners: Arc::new(Learners::load(store.clone())?),
+            demonstrations: Arc::new(Demonstrations::load(store)?),
+            started: Instant::now(),
+            scenes: Arc::new(scenes),
+        })
+    }
 }
 
 #[derive(OpenApi)]
@@ -53,6 +72,12 @@ fn routes() -> OpenApiRouter<AppState> {
         .routes(routes!(scenes::list_scenes, scenes::create_scene))
         .routes(routes!(scenes::get_scene))
         .routes(routes!(scenes::get_ecvd, scenes::upload_ecvd))
+        .routes(routes!(
+            demonstrations::upload_demonstration,
+            demonstrations::list_demonstrations
+        ))
+        .routes(routes!(demonstrations::get_demonstration))
+        .routes(routes!(motions::plan_motion))
 }
 
 /// The OpenAPI document of every route.
@@ -112,11 +137,7 @@ mod tests {
 
     fn test_app() -> Router {
         let store = Arc::new(Store::in_memory().unwrap());
-        app(AppState {
-            learners: Arc::new(Learners::load(store).unwrap()),
-            started: Instant::now(),
-            scenes: Arc::new(SceneLibrary::shipped()),
-        })
+        app(AppState::load(store, SceneLibrary::shipped()).unwrap())
     }
 
     async fn send(

@@ -337,7 +337,6 @@ pub async fn upload_ecvd(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::lab::Learners;
     use crate::scene::SceneLibrary;
     use crate::store::Store;
     use axum::Router;
@@ -349,11 +348,7 @@ mod tests {
     fn test_app(data: &std::path::Path) -> Router {
         let store = Arc::new(Store::in_memory().unwrap());
         let builtin = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenes");
-        super::super::app(AppState {
-            learners: Arc::new(Learners::load(store).unwrap()),
-            started: std::time::Instant::now(),
-            scenes: Arc::new(SceneLibrary::new(builtin, Some(data))),
-        })
+        super::super::app(AppState::load(store, SceneLibrary::new(builtin, Some(data))).unwrap())
     }
 
     async fn send(app: &Router, method: &str, uri: &str, body: Vec<u8>) -> (StatusCode, Vec<u8>) {
