@@ -1,11 +1,8 @@
 //! Criterion benchmark of the learner's ask for d = 1 and 6 and N = 50 … 1000 samples.
-#![allow(missing_docs)] // criterion_group! defines undocumented items.
 //!
 //! The samples imitate a learning run: 30 % spread uniformly over the box, 70 % clustered
 //! around two good regions (std 0.05 of the range), rewards from a smooth two-peaked function
 //! plus noise; default kernel widths (15 % of the range) and default search settings.
-// criterion_group! generates an undocumented public function.
-#![allow(missing_docs)]
 // criterion_group! generates an undocumented public function.
 #![allow(missing_docs)]
 
