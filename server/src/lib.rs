@@ -3,6 +3,7 @@
 //! The upper level is the Continuum Gaussian Bandits learner ([`learner`]); the lower level,
 //! the world and the server are described in `ARCHITECTURE.md` at the repository root.
 
+pub mod bandit;
 pub mod http;
 pub mod lab;
 pub mod learner;

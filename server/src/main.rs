@@ -28,6 +28,17 @@ enum Command {
         #[arg(long, default_value = "./lab-data")]
         data_dir: PathBuf,
     },
+    /// Run a benchmark.
+    Bench {
+        #[command(subcommand)]
+        which: Bench,
+    },
+}
+
+#[derive(Debug, Subcommand)]
+enum Bench {
+    /// The continuum-armed bandit benchmark of Section 4.1 (Table 1 and Figure 8).
+    Bandits(grasplab::bandit::command::BanditBenchArgs),
 }
 
 fn main() -> anyhow::Result<()> {
@@ -40,6 +51,12 @@ fn main() -> anyhow::Result<()> {
         .init();
     match Cli::parse().command {
         Command::Serve { addr, data_dir } => serve(addr, data_dir),
+        Command::Bench {
+            which: Bench::Bandits(args),
+        } => {
+            print!("{}", grasplab::bandit::command::run(&args)?);
+            Ok(())
+        }
     }
 }
 

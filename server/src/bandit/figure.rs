@@ -1,0 +1,98 @@
+//! Figure 8: mean expected reward against pull number on a log axis, for every policy.
+
+use plotters::coord::Shift;
+use plotters::prelude::*;
+
+use super::harness::BenchmarkResult;
+use super::policy_kind::PolicyKind;
+
+/// Registers the embedded DejaVu Sans as plotters' `sans-serif` font, so that bitmap text
+/// renders without any system font (plotters' `ab_glyph` backend has no fonts of its own).
+/// Registering twice is harmless.
+pub fn register_embedded_font() -> Result<(), String> {
+    plotters::style::register_font("sans-serif", FontStyle::Normal, dejavu::sans::regular())
+        .map_err(|_| "the embedded DejaVu Sans font did not parse".to_string())
+}
+
+/// A line colour per policy, CGB the most prominent.
+fn colour(kind: PolicyKind) -> RGBColor {
+    match kind {
+        PolicyKind::Cgb => RGBColor(200, 30, 30),
+        PolicyKind::GpUcb => RGBColor(230, 140, 0),
+        PolicyKind::Ucbc => RGBColor(30, 90, 200),
+        PolicyKind::Cab1 => RGBColor(40, 150, 60),
+        PolicyKind::Zooming => RGBColor(140, 60, 170),
+        PolicyKind::Random => RGBColor(120, 120, 120),
+    }
+}
+
+/// Draws Figure 8 on `area`: one mean curve per policy over its whole horizon, the x axis
+/// logarithmic, and the maximum expected reward as a dashed line.
+///
+/// # Errors
+/// If the backend fails to draw.
+pub fn draw<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    result: &BenchmarkResult,
+) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+    area.fill(&WHITE)?;
+    let horizon = result
+        .policies
+        .iter()
+        .map(|p| p.horizon)
+        .max()
+        .unwrap_or(1)
+        .max(2);
+    let p = &result.params;
+    let caption = format!(
+        "Expected reward per pull, mean of {} reward functions ({} D)",
+        p.functions, p.dims
+    );
+    let mut chart = ChartBuilder::on(area)
+        .caption(caption, ("sans-serif", 22))
+        .margin(16)
+        .x_label_area_size(48)
+        .y_label_area_size(64)
+        .build_cartesian_2d((1f64..horizon as f64).log_scale(), 0f64..1.05f64)?;
+    chart
+        .configure_mesh()
+        .x_desc("Pull")
+        .y_desc("Expected reward")
+        .label_style(("sans-serif", 15))
+        .axis_desc_style(("sans-serif", 17))
+        .light_line_style(RGBColor(235, 235, 235))
+        .draw()?;
+    let max = result.max_expected;
+    chart
+        .draw_series(DashedLineSeries::new(
+            [(1.0, max), (horizon as f64, max)],
+            8,
+            6,
+            BLACK.stroke_width(2),
+        ))?
+        .label(format!("Maximum expected reward ({max:.4})"))
+        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK.stroke_width(2)));
+    for runs in &result.policies {
+        let c = colour(runs.policy);
+        let curve = runs.mean_curve();
+        let width = if runs.policy == PolicyKind::Cgb { 3 } else { 2 };
+        chart
+            .draw_series(LineSeries::new(
+                curve.iter().enumerate().map(|(i, &v)| ((i + 1) as f64, v)),
+                c.stroke_width(width),
+            ))?
+            .label(runs.policy.label())
+            .legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(width))
+            });
+    }
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::LowerRight)
+        .background_style(WHITE.mix(0.9))
+        .border_style(RGBColor(180, 180, 180))
+        .label_font(("sans-serif", 15))
+        .draw()?;
+    area.present()?;
+    Ok(())
+}
