@@ -3,6 +3,8 @@
 //! The samples imitate a learning run: 30 % spread uniformly over the box, 70 % clustered
 //! around two good regions (std 0.05 of the range), rewards from a smooth two-peaked function
 //! plus noise; default kernel widths (15 % of the range) and default search settings.
+// criterion_group! generates an undocumented public fn.
+#![allow(missing_docs)]
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use grasplab::learner::{Bounds, Learner, LearnerParams};

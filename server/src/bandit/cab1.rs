@@ -10,14 +10,15 @@ use super::ucb1::Ucb1;
 /// Parameters of CAB1.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct Cab1Params {
-    /// Length of the first phase, in pulls (default: `8`); each later phase is twice as long.
+    /// Length of the first phase, in pulls (default: `16`, tuned from 4, 8, 16); each later phase
+    /// is twice as long.
     /// This is the doubling trick that makes CAB1 independent of the horizon.
     pub first_phase: usize,
     /// Scale `c` of the grid size `K = ceil(c (T / ln T)^(1 / (d + 2)))` points per coordinate
-    /// for a phase of length `T` in `d` dimensions (default: `2`, tuned on a separate seed; Kleinberg's
-    /// rule for Lipschitz rewards is `c = 1`, which gives 3 points in the first 64 pulls).
+    /// for a phase of length `T` in `d` dimensions (default: `2`, tuned from 1–4; Kleinberg's rule
+    /// for Lipschitz rewards is `c = 1`, which gives 3 points in the first 64 pulls).
     pub grid_scale: f64,
-    /// UCB1 exploration constant (default: `2`).
+    /// UCB1 exploration constant (default: `0.01`, tuned from 0.01–2 as UCBC's).
     pub exploration: f64,
     /// Upper bound on the grid points of a phase (default: `1_000_000`), to keep memory finite.
     pub max_points: usize,
@@ -26,9 +27,9 @@ pub struct Cab1Params {
 impl Default for Cab1Params {
     fn default() -> Self {
         Self {
-            first_phase: 8,
+            first_phase: 16,
             grid_scale: 2.0,
-            exploration: 2.0,
+            exploration: 0.01,
             max_points: 1_000_000,
         }
     }

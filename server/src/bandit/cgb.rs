@@ -10,27 +10,22 @@ use super::policy::{Convergence, Policy, PolicyError};
 use crate::learner::{Bounds, Learner, LearnerParams, Suggestion};
 
 /// Parameters of the CGB policy; the learner's other parameters keep their defaults
-/// (`signal_std` 0.75 as in Section 2.6, `noise_std` 0.1).
+/// (`signal_std` σ_a = 0.75 as in Section 2.6, the mode search's settings).
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct CgbParams {
     /// Equispaced arms pulled before the first `ask` (default: `4`, as in Section 4.1.1).
     pub initial_points: usize,
-    /// Kernel length scale per coordinate, `W_ii = 1 / width²` (default: see
-    /// [`spline_kernel_width`] for the 1-D benchmark).
+    /// Kernel length scale per coordinate, `W_ii = 1 / width²` (default: `0.15`, the learner's
+    /// default of 15 % of the range). The splines' prior correlation length
+    /// ([`SplineParams::correlation_length`], 0.245) is the principled alternative; on the
+    /// tuning seed it earned 0.906 against 0.920 for 0.15.
+    ///
+    /// [`SplineParams::correlation_length`]: super::spline::SplineParams::correlation_length
     pub kernel_widths: Vec<f64>,
-}
-
-/// The Gaussian kernel length scale that matches the covariance of the random splines.
-///
-/// A spline `Σ c_i B_i(x)` with independent control points has covariance
-/// `Σ_i B_i(x) B_i(y)`. A degree-`p` B-spline basis function on knots `h` apart is close to a
-/// Gaussian of variance `(p + 1) h² / 12`, so the covariance is close to a Gaussian in `x − y` of
-/// variance `(p + 1) h² / 6`: the length scale `h sqrt((p + 1) / 6)`. For degree 7 and 16 control
-/// points (`h = 1/9`) this is 0.128. It uses only the generator's parameters, never the function
-/// a run is on.
-pub fn spline_kernel_width(degree: usize, control_points: usize) -> f64 {
-    let h = 1.0 / (control_points - degree) as f64;
-    h * ((degree as f64 + 1.0) / 6.0).sqrt()
+    /// The GP's noise standard deviation σ_s, in reward units (default: `0.1`, the learner's).
+    /// The pull noise's own standard deviation is 0.029; with it CGB's σ shrinks three times
+    /// faster, it reaches 97.5 % exploitation by pull 8 and locks onto local maxima more often.
+    pub noise_std: f64,
 }
 
 /// The CGB policy: the initial arms, then [`Learner::ask`].
@@ -47,7 +42,7 @@ impl Cgb {
     /// # Errors
     /// If the learner rejects the bounds or the parameters.
     pub fn new(dims: usize, params: &CgbParams, mut rng: ChaCha8Rng) -> Result<Self, PolicyError> {
-        let learner = unit_cube_learner(dims, &params.kernel_widths)?;
+        let learner = unit_cube_learner(dims, &params.kernel_widths, params.noise_std)?;
         Ok(Self {
             learner,
             pending: equispaced(dims, params.initial_points, &mut rng).into(),
@@ -56,11 +51,16 @@ impl Cgb {
     }
 }
 
-/// A learner on `[0, 1]^dims` with the given kernel widths and default other parameters.
-pub(super) fn unit_cube_learner(dims: usize, widths: &[f64]) -> Result<Learner, PolicyError> {
+/// A learner on `[0, 1]^dims` with the given kernel widths and noise, default other parameters.
+pub(super) fn unit_cube_learner(
+    dims: usize,
+    widths: &[f64],
+    noise_std: f64,
+) -> Result<Learner, PolicyError> {
     let bounds = Bounds::new(vec![[0.0, 1.0]; dims])?;
     let mut params = LearnerParams::for_bounds(&bounds);
     params.kernel_widths = widths.to_vec();
+    params.noise_std = noise_std;
     Ok(Learner::new(bounds, params)?)
 }
 
@@ -86,16 +86,5 @@ impl Policy for Cgb {
             exploitation: s.exploitation,
             converged: s.converged,
         })
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn spline_kernel_width_for_the_default_splines() {
-        let w = spline_kernel_width(7, 16);
-        assert!((w - 0.1283).abs() < 1e-4, "{w}");
     }
 }

@@ -56,11 +56,14 @@ pub fn draw<DB: DrawingBackend>(
         .build_cartesian_2d((1f64..horizon as f64).log_scale(), 0f64..1.05f64)?;
     chart
         .configure_mesh()
-        .x_desc("Pull")
+        .x_desc("Pull (log scale)")
         .y_desc("Expected reward")
+        .x_label_formatter(&|x| format!("{x:.0}"))
+        .y_label_formatter(&|y| format!("{y:.1}"))
         .label_style(("sans-serif", 15))
         .axis_desc_style(("sans-serif", 17))
-        .light_line_style(RGBColor(235, 235, 235))
+        .bold_line_style(RGBColor(225, 225, 225))
+        .light_line_style(WHITE)
         .draw()?;
     let max = result.max_expected;
     chart

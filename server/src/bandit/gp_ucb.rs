@@ -18,6 +18,8 @@ pub struct GpUcbParams {
     pub initial_points: usize,
     /// Kernel length scale per coordinate (default: CGB's).
     pub kernel_widths: Vec<f64>,
+    /// The GP's noise standard deviation (default: CGB's).
+    pub noise_std: f64,
     /// Failure probability δ of the confidence bound (default: `0.1`).
     pub delta: f64,
     /// Size `|D|` of the discretisation that Theorem 1 assumes, per coordinate (default: `1000`).
@@ -60,7 +62,7 @@ impl GpUcb {
         Ok(Self {
             params: params.clone(),
             dims,
-            learner: unit_cube_learner(dims, &params.kernel_widths)?,
+            learner: unit_cube_learner(dims, &params.kernel_widths, params.noise_std)?,
             pending: equispaced(dims, params.initial_points, &mut rng).into(),
             told: 0,
         })
@@ -92,6 +94,7 @@ mod tests {
         let p = GpUcbParams {
             initial_points: 4,
             kernel_widths: vec![0.1],
+            noise_std: 0.03,
             delta: 0.1,
             grid_per_dim: 1000.0,
             beta_divisor: 5.0,

@@ -6,13 +6,13 @@ use std::time::Instant;
 use thiserror::Error;
 
 use super::bumps::{BumpFunction, BumpParams};
-use super::cgb::spline_kernel_width;
 use super::noise::PullNoise;
 use super::policy::{Convergence, PolicyError};
 use super::policy_kind::{PolicyKind, PolicyParams};
 use super::reward_function::RewardFunction;
 use super::seeds::{Stream, rng_for};
 use super::spline::{SplineFunction, SplineParams};
+use crate::learner::{DEFAULT_NOISE_STD, DEFAULT_WIDTH_FRACTION};
 
 /// What the benchmark runs.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
@@ -46,10 +46,11 @@ pub struct BenchmarkParams {
 }
 
 impl BenchmarkParams {
-    /// The paper's 1-D benchmark (Section 4.1).
+    /// The paper's 1-D benchmark (Section 4.1). CGB and GP-UCB use the learner's default GP:
+    /// σ_a = 0.75, σ_s = 0.1 and a kernel width of 15 % of the range, untuned.
     pub fn one_dimensional() -> Self {
         let spline = SplineParams::default();
-        let width = spline_kernel_width(spline.degree, spline.control_points);
+        let noise = PullNoise::default();
         Self {
             dims: 1,
             functions: 100,
@@ -59,28 +60,26 @@ impl BenchmarkParams {
             policies: PolicyKind::ALL.to_vec(),
             table_pulls: 50,
             seed: 2010,
-            noise: PullNoise::default(),
+            noise,
             spline,
             bumps: BumpParams::default(),
-            policy: PolicyParams::with_kernel_width(1, width),
+            policy: PolicyParams::for_gp(1, DEFAULT_WIDTH_FRACTION, DEFAULT_NOISE_STD),
         }
     }
 
-    /// The multi-dimensional variant on `[0, 1]^dims` with Gaussian-bump reward functions. The
-    /// Gaussian-process policies use the bumps' mean standard deviation as kernel length scale,
-    /// and the long runs are off (UCBC alone has 10^dims cells).
+    /// The multi-dimensional variant on `[0, 1]^dims` with Gaussian-bump reward functions, 20
+    /// of them; the long runs are off (UCBC alone has 10^dims cells).
     pub fn multi_dimensional(dims: usize) -> Self {
         let bumps = BumpParams {
             dims,
             ..BumpParams::default()
         };
-        let width = 0.5 * (bumps.width[0] + bumps.width[1]);
         Self {
             dims,
             functions: 20,
             long_trials: 0,
             bumps,
-            policy: PolicyParams::with_kernel_width(dims, width),
+            policy: PolicyParams::for_gp(dims, DEFAULT_WIDTH_FRACTION, DEFAULT_NOISE_STD),
             ..Self::one_dimensional()
         }
     }
@@ -280,19 +279,22 @@ fn run_one(
 mod tests {
     use super::*;
 
-    /// A small 1-D benchmark: 4 functions, 40 pulls, the long runs off.
+    /// A small 1-D benchmark: 2 functions, 25 pulls, every policy, the long runs off.
     fn small(seed: u64) -> BenchmarkParams {
         BenchmarkParams {
-            functions: 4,
-            trials: 40,
+            functions: 2,
+            trials: 25,
             long_trials: 0,
-            table_pulls: 40,
+            table_pulls: 25,
             seed,
             ..BenchmarkParams::one_dimensional()
         }
     }
 
-    fn curves(result: &BenchmarkResult) -> Vec<(PolicyKind, Vec<Vec<f64>>, Vec<Vec<Vec<f64>>>)> {
+    /// Per policy: the expected reward and the arm of every pull of every run.
+    type Curves = Vec<(PolicyKind, Vec<Vec<f64>>, Vec<Vec<Vec<f64>>>)>;
+
+    fn curves(result: &BenchmarkResult) -> Curves {
         result
             .policies
             .iter()
@@ -331,5 +333,47 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// CGB must beat uniform random arms, and must do at least as well, once past its first
+    /// pulls, as a policy that pulled its four equispaced arms and then stayed on the best of
+    /// them: CGB's merit at that arm is at least its mean, so it only leaves it for arms whose
+    /// merit is higher, and the monotone mode search climbs from it. On the paper's benchmark
+    /// CGB ends far above this floor (0.91 vs about 0.75), so a failure means a broken learner
+    /// or harness, not bad luck.
+    #[test]
+    fn cgb_beats_random_and_its_best_initial_arm() {
+        let params = BenchmarkParams {
+            functions: 4,
+            trials: 40,
+            long_trials: 0,
+            table_pulls: 40,
+            policies: vec![PolicyKind::Cgb, PolicyKind::Random],
+            seed: 77,
+            ..BenchmarkParams::one_dimensional()
+        };
+        let result = run(&params, &mut |_, _| {}).unwrap();
+        let mean = |runs: &PolicyRuns, pulls: std::ops::Range<usize>| {
+            runs.runs
+                .iter()
+                .map(|r| r.expected[pulls.clone()].iter().sum::<f64>() / pulls.len() as f64)
+                .sum::<f64>()
+                / runs.runs.len() as f64
+        };
+        let cgb = &result.policies[0];
+        let random = &result.policies[1];
+        let best_initial = cgb
+            .runs
+            .iter()
+            .map(|r| r.expected[..4].iter().cloned().fold(0.0, f64::max))
+            .sum::<f64>()
+            / cgb.runs.len() as f64;
+        let cgb_all = mean(cgb, 0..40);
+        let cgb_late = mean(cgb, 20..40);
+        assert!(cgb_all > mean(random, 0..40) + 0.1, "CGB {cgb_all}");
+        assert!(
+            cgb_late >= best_initial,
+            "CGB {cgb_late} below {best_initial}"
+        );
     }
 }

@@ -28,6 +28,11 @@ impl PullNoise {
         self.half_width
     }
 
+    /// Standard deviation of the noise before clipping, `half_width / sqrt(3)`.
+    pub fn std(&self) -> f64 {
+        self.half_width / 3f64.sqrt()
+    }
+
     /// One noisy pull `clip(f + u, 0, 1)` of an arm whose noise-free reward is `f`.
     pub fn pull(&self, f: f64, rng: &mut impl Rng) -> f64 {
         let u = rng.random_range(-self.half_width..self.half_width);

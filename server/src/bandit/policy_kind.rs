@@ -81,17 +81,20 @@ pub struct PolicyParams {
 
 impl PolicyParams {
     /// Defaults for a benchmark in `dims` dimensions whose Gaussian-process policies use the
-    /// kernel length scale `kernel_width` on every coordinate.
-    pub fn with_kernel_width(dims: usize, kernel_width: f64) -> Self {
+    /// kernel length scale `kernel_width` on every coordinate and the noise standard deviation
+    /// `noise_std`.
+    pub fn for_gp(dims: usize, kernel_width: f64, noise_std: f64) -> Self {
         let widths = vec![kernel_width; dims];
         Self {
             cgb: CgbParams {
                 initial_points: 4,
                 kernel_widths: widths.clone(),
+                noise_std,
             },
             gp_ucb: GpUcbParams {
                 initial_points: 4,
                 kernel_widths: widths,
+                noise_std,
                 delta: 0.1,
                 grid_per_dim: 1000.0,
                 beta_divisor: 5.0,

@@ -36,6 +36,10 @@ pub struct PolicySummary {
     pub exploitation_975: Option<FirstPull>,
     /// First pull meeting the paper's convergence criterion (CGB only).
     pub converged: Option<FirstPull>,
+    /// First pull from which the convergence criterion holds at every later ask of the run
+    /// (CGB only): the learner's criterion holds vacuously while it finds a single maximum, so
+    /// its first occurrence can come early.
+    pub converged_for_good: Option<FirstPull>,
 }
 
 /// Summarises a benchmark result, one row per policy.
@@ -65,12 +69,24 @@ fn summarise_policy(runs: &PolicyRuns, table_pulls: usize, trials: usize) -> Pol
                     .map(|i| i + 1)
             })
             .collect();
-        FirstPull {
-            mean_pull: pulls.iter().sum::<usize>() as f64 / pulls.len().max(1) as f64,
-            reached: pulls.len(),
-            runs: runs.runs.len(),
-        }
+        first_pull(&pulls, runs.runs.len())
     };
+    let for_good: Vec<usize> = runs
+        .runs
+        .iter()
+        .filter_map(|r| {
+            let last_open = r
+                .convergence
+                .iter()
+                .rposition(|c| c.as_ref().is_some_and(|c| !c.converged));
+            let first_model = r.convergence.iter().position(Option::is_some)?;
+            match last_open {
+                Some(i) if i + 1 == r.convergence.len() => None,
+                Some(i) => Some(i + 2),
+                None => Some(first_model + 1),
+            }
+        })
+        .collect();
     PolicySummary {
         policy: runs.policy,
         horizon: runs.horizon,
@@ -86,6 +102,15 @@ fn summarise_policy(runs: &PolicyRuns, table_pulls: usize, trials: usize) -> Pol
         seconds_per_pull: mean_prefix(&runs.runs, table_pulls, |r| &r.compute_seconds),
         exploitation_975: has_convergence.then(|| first(&|c| c.exploitation >= 0.975)),
         converged: has_convergence.then(|| first(&|c| c.converged)),
+        converged_for_good: has_convergence.then(|| first_pull(&for_good, runs.runs.len())),
+    }
+}
+
+fn first_pull(pulls: &[usize], runs: usize) -> FirstPull {
+    FirstPull {
+        mean_pull: pulls.iter().sum::<usize>() as f64 / pulls.len().max(1) as f64,
+        reached: pulls.len(),
+        runs,
     }
 }
 
@@ -113,12 +138,14 @@ pub fn markdown_table(result: &BenchmarkResult, rows: &[PolicySummary]) -> Strin
     if let Some(h) = long {
         let _ = write!(s, " Mean expected reward, pulls 1–{h} |");
     }
-    s.push_str(" Computation time per pull | 97.5 % exploitation at pull | Converged at pull |\n");
+    s.push_str(
+        " Computation time per pull | 97.5 % exploitation at pull | Converged at pull (first) | Converged for good at pull |\n",
+    );
     s.push_str("|---|---:|---:|");
     if long.is_some() {
         s.push_str("---:|");
     }
-    s.push_str("---:|---:|---:|\n");
+    s.push_str("---:|---:|---:|---:|\n");
     for r in rows {
         let _ = write!(
             s,
@@ -137,10 +164,11 @@ pub fn markdown_table(result: &BenchmarkResult, rows: &[PolicySummary]) -> Strin
         }
         let _ = writeln!(
             s,
-            " {} | {} | {} |",
+            " {} | {} | {} | {} |",
             format_seconds(r.seconds_per_pull),
             format_first(r.exploitation_975),
-            format_first(r.converged)
+            format_first(r.converged),
+            format_first(r.converged_for_good)
         );
     }
     let _ = writeln!(

@@ -14,7 +14,10 @@ pub struct UcbcParams {
     /// Intervals per coordinate (default: `10`, the paper's tuned value; Auer et al. choose it
     /// from the horizon, which no policy here is told). In 6-D this makes 10⁶ cells.
     pub intervals: usize,
-    /// UCB1 exploration constant `c` of `sqrt(c ln t / n)` (default: `2`, UCB1's).
+    /// UCB1 exploration constant `c` of `sqrt(c ln t / n)` (default: `0.01`, tuned for the mean
+    /// reward of the first 50 pulls on 40 functions of a separate seed, from 0.01–2; UCB1's
+    /// `c = 2` earns about 0.05 less there). The noise is small (±0.05), so little exploration
+    /// beyond the first round pays.
     pub exploration: f64,
 }
 
@@ -22,7 +25,7 @@ impl Default for UcbcParams {
     fn default() -> Self {
         Self {
             intervals: 10,
-            exploration: 2.0,
+            exploration: 0.01,
         }
     }
 }
@@ -73,7 +76,11 @@ mod tests {
 
     #[test]
     fn ucbc_pulls_inside_the_interval_it_chose() {
-        let mut p = Ucbc::new(1, &UcbcParams::default(), ChaCha8Rng::seed_from_u64(4));
+        let params = UcbcParams {
+            exploration: 2.0,
+            ..UcbcParams::default()
+        };
+        let mut p = Ucbc::new(1, &params, ChaCha8Rng::seed_from_u64(4));
         for _ in 0..1000 {
             let x = p.ask();
             let cell = (x[0] * 10.0).floor().min(9.0) as usize;

@@ -11,13 +11,14 @@ use super::policy::{Policy, PolicyError};
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct ZoomingParams {
     /// Constant `c` of the confidence radius `r(v) = sqrt(c i / (2 + n(v)))` in phase `i`
-    /// (default: `8`, the paper's value).
+    /// (default: `0.2`, tuned from 0.05–8; Kleinberg et al. prove their bound for `c = 8`,
+    /// which earns about 0.15 less in the first 50 pulls here).
     pub radius_constant: f64,
     /// Lipschitz constant `L` of the metric `D(x, y) = L ‖x − y‖_∞` in which the confidence balls
-    /// are measured, in reward per unit of arm (default: `40`, tuned on a separate seed): a ball
-    /// covers the arms within `r(v) / L` of `v`.
+    /// are measured, in reward per unit of arm (default: `5`, tuned from 1–80): a ball covers the
+    /// arms within `r(v) / L` of `v`.
     pub lipschitz: f64,
-    /// Number `i` of the first phase, which lasts `2^i` pulls (default: `4`, tuned); phase `i + 1`
+    /// Number `i` of the first phase, which lasts `2^i` pulls (default: `5`, tuned from 3–6); phase `i + 1`
     /// lasts twice as long and restarts with no active arms.
     pub first_phase: u32,
     /// Random candidate arms tested for coverage at each pull (default: `1000`): an uncovered
@@ -28,9 +29,9 @@ pub struct ZoomingParams {
 impl Default for ZoomingParams {
     fn default() -> Self {
         Self {
-            radius_constant: 8.0,
-            lipschitz: 40.0,
-            first_phase: 4,
+            radius_constant: 0.2,
+            lipschitz: 5.0,
+            first_phase: 5,
             candidates: 1000,
         }
     }
