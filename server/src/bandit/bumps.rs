@@ -13,9 +13,10 @@ pub struct BumpParams {
     pub bumps: usize,
     /// Range of the bump heights before normalisation (default: `[0.3, 1.0]`).
     pub height: [f64; 2],
-    /// Range of the bump standard deviations, per coordinate (default: `[0.15, 0.3]`): wide
-    /// enough that a bump is a region worth finding, narrow enough that most of the cube is
-    /// poor, as in grasping.
+    /// Range of the bump standard deviations, per coordinate (default: `[0.25, 0.5]`): in 6-D a
+    /// random arm is about 1 from a bump centre, so narrower bumps leave almost the whole cube at
+    /// zero reward and no policy learns anything in 55 pulls; with these a random arm earns
+    /// about 0.1 and the good regions are still a small part of the cube, as in grasping.
     pub width: [f64; 2],
 }
 
@@ -25,7 +26,7 @@ impl Default for BumpParams {
             dims: 6,
             bumps: 6,
             height: [0.3, 1.0],
-            width: [0.15, 0.3],
+            width: [0.25, 0.5],
         }
     }
 }

@@ -28,6 +28,9 @@ pub struct BanditBenchArgs {
     /// Dimensions of the arm space: 1 (the paper's splines) or 6 (Gaussian bumps).
     #[arg(long, default_value_t = 1, value_parser = parse_dims)]
     pub dims: usize,
+    /// Run UCBC, CAB1 and Zooming with their authors' constants instead of the tuned ones.
+    #[arg(long)]
+    pub textbook_baselines: bool,
     /// Directory for the CSV, JSON, table and figures.
     #[arg(long, default_value = "bench-bandits")]
     pub out: PathBuf,
@@ -58,6 +61,9 @@ pub fn params_from(args: &BanditBenchArgs) -> BenchmarkParams {
         p.long_trials = l;
     }
     p.seed = args.seed;
+    if args.textbook_baselines {
+        p.policy = p.policy.with_textbook_baselines();
+    }
     p
 }
 

@@ -26,8 +26,27 @@ fn colour(kind: PolicyKind) -> RGBColor {
     }
 }
 
-/// Draws Figure 8 on `area`: one mean curve per policy over its whole horizon, the x axis
-/// logarithmic, and the maximum expected reward as a dashed line.
+/// Half-width of the display filter at pull `t`, as a fraction of `t`.
+const SMOOTHING: f64 = 0.05;
+
+/// The curve as drawn: each point averaged with its neighbours within ±5 % of its pull number
+/// (so the first 19 pulls are drawn as measured). On a log axis this is a window of constant
+/// width; it keeps the phase restarts of CAB1 and Zooming visible but not the pull-to-pull
+/// noise. The paper's Figure 8 is "filtered for clarity" too; the CSV and JSON are unfiltered.
+pub fn smoothed(curve: &[f64]) -> Vec<f64> {
+    (0..curve.len())
+        .map(|i| {
+            let half = (SMOOTHING * (i + 1) as f64).floor() as usize;
+            let lo = i.saturating_sub(half);
+            let hi = (i + half).min(curve.len() - 1);
+            curve[lo..=hi].iter().sum::<f64>() / (hi - lo + 1) as f64
+        })
+        .collect()
+}
+
+/// Draws Figure 8 on `area`: one mean curve per policy over its whole horizon (smoothed for
+/// display by [`smoothed`]), the x axis logarithmic, and the maximum expected reward as a
+/// dashed line.
 ///
 /// # Errors
 /// If the backend fails to draw.
@@ -77,7 +96,7 @@ pub fn draw<DB: DrawingBackend>(
         .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK.stroke_width(2)));
     for runs in &result.policies {
         let c = colour(runs.policy);
-        let curve = runs.mean_curve();
+        let curve = smoothed(&runs.mean_curve());
         let width = if runs.policy == PolicyKind::Cgb { 3 } else { 2 };
         chart
             .draw_series(LineSeries::new(
@@ -91,11 +110,59 @@ pub fn draw<DB: DrawingBackend>(
     }
     chart
         .configure_series_labels()
-        .position(SeriesLabelPosition::LowerRight)
+        // In 1-D the lower right is empty (every policy has learnt something by then); in 6-D
+        // only the upper left is, before CGB's first model-driven pull.
+        .position(if p.dims == 1 {
+            SeriesLabelPosition::LowerRight
+        } else {
+            SeriesLabelPosition::UpperLeft
+        })
         .background_style(WHITE.mix(0.9))
         .border_style(RGBColor(180, 180, 180))
         .label_font(("sans-serif", 15))
         .draw()?;
     area.present()?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::bandit::harness::{BenchmarkParams, run};
+
+    #[test]
+    fn smoothing_keeps_early_pulls_and_averages_late_ones() {
+        let curve: Vec<f64> = (0..100)
+            .map(|i| if i % 2 == 0 { 0.0 } else { 1.0 })
+            .collect();
+        let s = smoothed(&curve);
+        assert_eq!(&s[..19], &curve[..19]);
+        assert!((s[90] - 0.5).abs() < 0.1);
+    }
+
+    #[test]
+    fn figure_draws_with_the_embedded_font() {
+        let params = BenchmarkParams {
+            functions: 1,
+            trials: 10,
+            long_trials: 20,
+            table_pulls: 10,
+            policies: vec![PolicyKind::Ucbc, PolicyKind::Random],
+            ..BenchmarkParams::one_dimensional()
+        };
+        let result = run(&params, &mut |_, _| {}).unwrap();
+        register_embedded_font().unwrap();
+        let (w, h) = (400u32, 300u32);
+        let mut pixels = vec![0u8; (w * h * 3) as usize];
+        {
+            let area = BitMapBackend::with_buffer(&mut pixels, (w, h)).into_drawing_area();
+            draw(&area, &result).unwrap();
+        }
+        let dark = pixels
+            .chunks(3)
+            .filter(|p| p.iter().all(|&c| c < 80))
+            .count();
+        // Axis, labels and the dashed line leave dark pixels; a blank figure has none.
+        assert!(dark > 500, "{dark} dark pixels");
+    }
 }

@@ -68,18 +68,21 @@ impl BenchmarkParams {
     }
 
     /// The multi-dimensional variant on `[0, 1]^dims` with Gaussian-bump reward functions, 20
-    /// of them; the long runs are off (UCBC alone has 10^dims cells).
+    /// of them; the long runs are off (UCBC alone has 10^dims cells). The GP policies use the
+    /// bumps' mean standard deviation as kernel width: the 15 % default suits the 1-D splines,
+    /// but in 6-D it leaves σ at its prior almost everywhere.
     pub fn multi_dimensional(dims: usize) -> Self {
         let bumps = BumpParams {
             dims,
             ..BumpParams::default()
         };
+        let width = 0.5 * (bumps.width[0] + bumps.width[1]);
         Self {
             dims,
             functions: 20,
             long_trials: 0,
             bumps,
-            policy: PolicyParams::for_gp(dims, DEFAULT_WIDTH_FRACTION, DEFAULT_NOISE_STD),
+            policy: PolicyParams::for_gp(dims, width, DEFAULT_NOISE_STD),
             ..Self::one_dimensional()
         }
     }

@@ -105,6 +105,18 @@ impl PolicyParams {
         }
     }
 
+    /// The baselines with their authors' constants instead of the tuned ones: UCB1's
+    /// exploration constant 2 for UCBC and CAB1, Kleinberg's grid rule `c = 1` for CAB1, and the
+    /// confidence radius constant 8 of Kleinberg, Slivkins & Upfal for Zooming (its metric scale,
+    /// which the authors leave to the problem, stays at the tuned 5).
+    pub fn with_textbook_baselines(mut self) -> Self {
+        self.ucbc.exploration = 2.0;
+        self.cab1.exploration = 2.0;
+        self.cab1.grid_scale = 1.0;
+        self.zooming.radius_constant = 8.0;
+        self
+    }
+
     /// A fresh policy of `kind` on `[0, 1]^dims` with its own random stream.
     ///
     /// # Errors
