@@ -194,7 +194,7 @@ fn curves_json(
             })
         })
         .collect();
-    serde_json::to_string_pretty(&serde_json::json!({
+    serde_json::to_string(&serde_json::json!({
         "params": result.params,
         "max_expected_reward": result.max_expected,
         "summary": summary,
