@@ -41,6 +41,11 @@ enum Command {
         #[command(subcommand)]
         command: DemonstrationCommand,
     },
+    /// Run a benchmark.
+    Bench {
+        #[command(subcommand)]
+        which: Bench,
+    },
 }
 
 #[derive(Debug, Subcommand)]
@@ -61,6 +66,12 @@ enum DemonstrationCommand {
         #[arg(long)]
         out: PathBuf,
     },
+}
+
+#[derive(Debug, Subcommand)]
+enum Bench {
+    /// The continuum-armed bandit benchmark of Section 4.1 (Table 1 and Figure 8).
+    Bandits(grasplab::bandit::command::BanditBenchArgs),
 }
 
 fn main() -> anyhow::Result<()> {
@@ -93,6 +104,12 @@ fn main() -> anyhow::Result<()> {
             let csv = grasplab::motion::generator::reach_to_grasp_csv();
             std::fs::write(&out, csv).with_context(|| format!("writing {}", out.display()))?;
             println!("{}", out.display());
+            Ok(())
+        }
+        Command::Bench {
+            which: Bench::Bandits(args),
+        } => {
+            print!("{}", grasplab::bandit::command::run(&args)?);
             Ok(())
         }
     }
