@@ -8,41 +8,12 @@ use crate::store::{DemonstrationRecord, Store, StoreError, now_rfc3339};
 use std::collections::BTreeMap;
 use std::sync::{Arc, RwLock};
 
-/// A demonstration's id: 1 to 64 characters from `[A-Za-z0-9_-]`.
-#[derive(Debug, Clone, PartialEq, Eq, PartialOrd, Ord, Hash)]
-pub struct DemonstrationId(String);
-
-impl DemonstrationId {
-    /// A fresh random id.
-    pub fn random() -> Self {
-        Self(uuid::Uuid::new_v4().simple().to_string())
-    }
-
-    /// Checks an id given by a client.
-    pub fn parse(s: &str) -> Result<Self, DemonstrationLabError> {
-        let ok = (1..=64).contains(&s.len())
-            && s.bytes()
-                .all(|b| b.is_ascii_alphanumeric() || b == b'-' || b == b'_');
-        if ok {
-            Ok(Self(s.to_owned()))
-        } else {
-            Err(DemonstrationLabError::NotFound(
-                s.chars().take(64).collect(),
-            ))
-        }
-    }
-
-    /// The id as text.
-    pub fn as_str(&self) -> &str {
-        &self.0
-    }
-}
-
-impl std::fmt::Display for DemonstrationId {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(&self.0)
-    }
-}
+super::id::typed_id!(
+    /// A demonstration's id: 1 to 64 characters from `[A-Za-z0-9_-]`.
+    DemonstrationId,
+    DemonstrationLabError,
+    DemonstrationLabError::NotFound
+);
 
 /// Why a demonstration operation failed.
 #[derive(Debug, thiserror::Error)]
@@ -121,7 +92,7 @@ impl Demonstrations {
             let (_, demonstration, skill, fit) = learn(&record.file_name, &record.content)?;
             record.content = Vec::new();
             hosted.insert(
-                DemonstrationId(record.id.clone()),
+                DemonstrationId::from_stored(record.id.clone()),
                 DemonstrationView {
                     record,
                     demonstration,

@@ -10,39 +10,12 @@ use crate::store::{
 use std::collections::BTreeMap;
 use std::sync::{Arc, RwLock};
 
-/// A learner's id: 1 to 64 characters from `[A-Za-z0-9_-]`.
-#[derive(Debug, Clone, PartialEq, Eq, PartialOrd, Ord, Hash)]
-pub struct LearnerId(String);
-
-impl LearnerId {
-    /// A fresh random id.
-    pub fn random() -> Self {
-        Self(uuid::Uuid::new_v4().simple().to_string())
-    }
-
-    /// Checks an id given by a client.
-    pub fn parse(s: &str) -> Result<Self, LabError> {
-        let ok = (1..=64).contains(&s.len())
-            && s.bytes()
-                .all(|b| b.is_ascii_alphanumeric() || b == b'-' || b == b'_');
-        if ok {
-            Ok(Self(s.to_owned()))
-        } else {
-            Err(LabError::NotFound(s.chars().take(64).collect()))
-        }
-    }
-
-    /// The id as text.
-    pub fn as_str(&self) -> &str {
-        &self.0
-    }
-}
-
-impl std::fmt::Display for LearnerId {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(&self.0)
-    }
-}
+super::id::typed_id!(
+    /// A learner's id: 1 to 64 characters from `[A-Za-z0-9_-]`.
+    LearnerId,
+    LabError,
+    LabError::NotFound
+);
 
 /// Why a lab operation failed.
 #[derive(Debug, thiserror::Error)]
@@ -126,7 +99,7 @@ impl Learners {
                     .collect(),
             )?;
             hosted.insert(
-                LearnerId(record.id.clone()),
+                LearnerId::from_stored(record.id.clone()),
                 Arc::new(RwLock::new(Hosted {
                     record,
                     learner,

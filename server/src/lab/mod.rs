@@ -4,6 +4,7 @@
 //! the caller receives always describes durable data.
 
 mod demonstrations;
+mod id;
 mod learners;
 
 pub use demonstrations::{
