@@ -186,10 +186,14 @@ impl Learner {
     /// The observed action with the highest posterior mean (robust to noisy rewards), with its
     /// index and mean.
     pub fn best(&self) -> Option<(usize, &Observation, f64)> {
+        // At the training inputs μ = Kα = t − σ_s²α, since (K + σ_s² I)α = t: O(N), where
+        // predicting each point would cost O(N³) in all.
+        let noise = self.gp.effective_noise_var();
+        let (t, alpha) = (self.gp.rewards(), self.gp.alpha());
         self.observations
             .iter()
             .enumerate()
-            .map(|(i, o)| (i, o, self.gp.predict(&o.x).0))
+            .map(|(i, o)| (i, o, t[i] - noise * alpha[i]))
             .max_by(|a, b| a.2.total_cmp(&b.2))
     }
 
@@ -284,8 +288,9 @@ mod tests {
         let s = l.ask();
         assert!((s.x[0] - 0.7).abs() < 0.03, "{s:?}");
         assert!(s.exploitation > 0.8, "{}", s.exploitation);
-        let (_, best, _) = l.best().unwrap();
+        let (i, best, mean) = l.best().unwrap();
         assert!((best.x[0] - 0.7).abs() < 0.05);
+        assert!((mean - l.predict(&l.observations()[i].x).0).abs() < 1e-9);
     }
 
     #[test]
