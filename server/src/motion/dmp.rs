@@ -137,17 +137,8 @@ impl Dmp {
         external: f64,
         dt: f64,
     ) -> DmpState {
-        let f = basis.weighted_sum(x, &self.weights);
-        let ydd = (params.alpha_z * (params.beta_z * (goal - state.y) - tau * state.yd)
-            + amplitude * f
-            + external)
-            / (tau * tau);
-        let yd = state.yd + ydd * dt;
-        DmpState {
-            y: state.y + yd * dt,
-            yd,
-            ydd,
-        }
+        let psi = basis.activations(x);
+        self.step_with(params, &psi, state, x, tau, goal, amplitude, external, dt)
     }
 
     /// One fixed step like [`step`](Self::step), with the activations `psi` of phase `x`
