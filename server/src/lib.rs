@@ -9,5 +9,6 @@ pub mod lab;
 pub mod learner;
 pub mod motion;
 pub mod perception;
+pub mod robot;
 pub mod scene;
 pub mod store;
