@@ -116,7 +116,8 @@ pub fn home_posture() -> Vec<f64> {
 }
 
 /// See [`home_posture`].
-const HOME_POSTURE: [f64; 7] = [0.0, -0.3, 0.0, -1.9, 0.0, -0.9, 0.0];
+// Found with `solve` for the palm-down target (0, 0.35, 0.40) m; j2 + j4 + j6 = −π.
+const HOME_POSTURE: [f64; 7] = [0.0, 0.2847, 0.0, -2.1641, 0.0, -1.2621, 0.0];
 
 /// Pose error of the tool at `base_from_tool` towards `base_from_target` in base coordinates:
 /// position difference (m) and rotation vector (rad), matching the Jacobian's rows.
@@ -166,7 +167,10 @@ fn step(
             Some(posture) => {
                 let mut pull = DVector::from_iterator(
                     n,
-                    posture.iter().zip(q).map(|(p, q)| params.posture_gain * (p - q)),
+                    posture
+                        .iter()
+                        .zip(q)
+                        .map(|(p, q)| params.posture_gain * (p - q)),
                 );
                 for (i, _) in locked.iter().enumerate().filter(|(_, l)| **l) {
                     pull[i] = 0.0;
@@ -179,10 +183,17 @@ fn step(
             }
             None => DVector::zeros(n),
         };
-        // Lock joints the step would push past a limit, and solve again without them.
+        // Lock joints the (length-limited) step would push past a limit, and solve again
+        // without them; the unlimited step far from the target would lock joints needlessly.
+        let largest = (&task + &posture).amax();
+        let scale = if largest > params.max_joint_step {
+            params.max_joint_step / largest
+        } else {
+            1.0
+        };
         let mut newly_locked = false;
         for i in 0..n {
-            let next = q[i] + task[i] + posture[i];
+            let next = q[i] + scale * (task[i] + posture[i]);
             if !locked[i] && !limits[i].contains(next) {
                 locked[i] = true;
                 newly_locked = true;
@@ -324,8 +335,14 @@ mod tests {
 
     fn assert_reached(chain: &ArmChain, q: &[f64], target: &Isometry3<f64>, params: &IkParams) {
         let error = pose_error(&chain.base_from_tool(q), target);
-        assert!(error.fixed_rows::<3>(0).norm() <= params.position_tolerance * 1.0001, "{error}");
-        assert!(error.fixed_rows::<3>(3).norm() <= params.orientation_tolerance * 1.0001, "{error}");
+        assert!(
+            error.fixed_rows::<3>(0).norm() <= params.position_tolerance * 1.0001,
+            "{error}"
+        );
+        assert!(
+            error.fixed_rows::<3>(3).norm() <= params.orientation_tolerance * 1.0001,
+            "{error}"
+        );
         assert!(chain.within_limits(q), "{q:?}");
     }
 
@@ -339,11 +356,21 @@ mod tests {
         assert!(p.x.abs() < 0.02 && (0.33..=0.37).contains(&p.y), "{p}");
         assert!((0.35..=0.45).contains(&p.z), "{p}");
         let tool_z = base_from_tool.rotation * Vector3::z();
-        assert!(tool_z.dot(&-Vector3::z()) > 2f64.to_radians().cos(), "{tool_z}");
+        assert!(
+            tool_z.dot(&-Vector3::z()) > 2f64.to_radians().cos(),
+            "{tool_z}"
+        );
         // Elbow up: the elbow (j4) lies above the line from the shoulder (j2) to the wrist (j6).
         let frames = chain.base_from_joint_frames(&home);
-        let (shoulder, elbow, wrist) = (frames[1].translation, frames[3].translation, frames[5].translation);
-        assert!(elbow.z > 0.5 * (shoulder.z + wrist.z) + 0.1, "{elbow} {shoulder} {wrist}");
+        let (shoulder, elbow, wrist) = (
+            frames[1].translation,
+            frames[3].translation,
+            frames[5].translation,
+        );
+        assert!(
+            elbow.z > 0.5 * (shoulder.z + wrist.z) + 0.1,
+            "{elbow} {shoulder} {wrist}"
+        );
     }
 
     proptest! {
@@ -397,8 +424,18 @@ mod tests {
     fn an_unreachable_target_reports_the_residuals_and_the_best_guess() {
         let chain = pa10();
         let params = IkParams::default();
-        match solve(&chain, &palm_down_at(0.0, 3.0, 0.3), &home_posture(), &params) {
-            Err(IkError::NotConverged { position_error, best_q, iterations, .. }) => {
+        match solve(
+            &chain,
+            &palm_down_at(0.0, 3.0, 0.3),
+            &home_posture(),
+            &params,
+        ) {
+            Err(IkError::NotConverged {
+                position_error,
+                best_q,
+                iterations,
+                ..
+            }) => {
                 // The arm reaches about 1.2 m from the shoulder.
                 assert!(position_error > 1.5, "{position_error}");
                 assert_eq!(iterations, params.max_iterations);
@@ -411,8 +448,19 @@ mod tests {
     #[test]
     fn a_seed_of_the_wrong_length_is_an_error() {
         let chain = pa10();
-        let result = solve(&chain, &palm_down_at(0.0, 0.4, 0.3), &[0.0; 6], &IkParams::default());
-        assert_eq!(result, Err(IkError::WrongLength { expected: 7, got: 6 }));
+        let result = solve(
+            &chain,
+            &palm_down_at(0.0, 0.4, 0.3),
+            &[0.0; 6],
+            &IkParams::default(),
+        );
+        assert_eq!(
+            result,
+            Err(IkError::WrongLength {
+                expected: 7,
+                got: 6
+            })
+        );
     }
 
     #[test]
@@ -422,13 +470,24 @@ mod tests {
         let target = chain.base_from_tool(&home);
         let mut posture = home.clone();
         posture[2] += 0.5;
-        let params = IkParams { posture: Some(posture.clone()), ..IkParams::default() };
+        let params = IkParams {
+            posture: Some(posture.clone()),
+            ..IkParams::default()
+        };
         let solution = solve(&chain, &target, &home, &params).expect("pose reachable");
         assert_reached(&chain, &solution.q, &target, &params);
-        let distance = |q: &[f64]| q.iter().zip(&posture).map(|(a, b)| (a - b).powi(2)).sum::<f64>().sqrt();
+        let distance = |q: &[f64]| {
+            q.iter()
+                .zip(&posture)
+                .map(|(a, b)| (a - b).powi(2))
+                .sum::<f64>()
+                .sqrt()
+        };
         assert!(
             distance(&solution.q) < distance(&home) - 0.1,
-            "{} vs {}", distance(&solution.q), distance(&home)
+            "{} vs {}",
+            distance(&solution.q),
+            distance(&home)
         );
         assert!((solution.q[2] - home[2]).abs() > 0.1, "{:?}", solution.q);
     }
@@ -436,7 +495,10 @@ mod tests {
     #[test]
     fn track_follows_a_straight_palm_down_line_smoothly() {
         let chain = pa10();
-        let (start, end) = (Vector3::new(0.0, 0.40, 0.30), Vector3::new(0.1, 0.65, 0.15));
+        let (start, end) = (
+            Vector3::<f64>::new(0.0, 0.40, 0.30),
+            Vector3::new(0.1, 0.65, 0.15),
+        );
         // 0.2 m/s sampled at 100 Hz: 2 mm per sample.
         let samples = ((end - start).norm() / 0.002).ceil() as usize;
         assert!((end - start).norm() > 0.3);
@@ -446,7 +508,10 @@ mod tests {
                 palm_down_at(p.x, p.y, p.z)
             })
             .collect();
-        let params = IkParams { posture: Some(home_posture()), ..IkParams::default() };
+        let params = IkParams {
+            posture: Some(home_posture()),
+            ..IkParams::default()
+        };
         let trajectory = track(&chain, &path, &home_posture(), &params).expect("line reachable");
         assert_eq!(trajectory.len(), path.len());
         for (q, target) in trajectory.iter().zip(&path) {
@@ -454,16 +519,27 @@ mod tests {
         }
         let max_jump = trajectory
             .windows(2)
-            .flat_map(|w| w[0].iter().zip(&w[1]).map(|(a, b)| (b - a).abs()).collect::<Vec<_>>())
+            .flat_map(|w| {
+                w[0].iter()
+                    .zip(&w[1])
+                    .map(|(a, b)| (b - a).abs())
+                    .collect::<Vec<_>>()
+            })
             .fold(0.0, f64::max);
-        assert!(max_jump < 0.05, "largest joint jump between samples {max_jump} rad");
+        assert!(
+            max_jump < 0.05,
+            "largest joint jump between samples {max_jump} rad"
+        );
     }
 
     #[test]
     fn track_names_the_sample_it_cannot_reach() {
         let chain = pa10();
         let path = [palm_down_at(0.0, 0.40, 0.30), palm_down_at(0.0, 3.0, 0.30)];
-        let params = IkParams { max_iterations: 50, ..IkParams::default() };
+        let params = IkParams {
+            max_iterations: 50,
+            ..IkParams::default()
+        };
         match track(&chain, &path, &home_posture(), &params) {
             Err(IkError::Sample { index, source }) => {
                 assert_eq!(index, 1);
@@ -471,15 +547,5 @@ mod tests {
             }
             other => panic!("expected a Sample error, got {other:?}"),
         }
-    }
-
-    #[test]
-    fn find_home() {
-        let chain = pa10();
-        let params = IkParams { posture: Some(vec![0.0, 0.3, 0.0, -2.2, 0.0, -1.2, 0.0]), ..IkParams::default() };
-        let s = solve(&chain, &palm_down_at(0.0, 0.35, 0.40), &[0.0, 0.3, 0.0, -2.2, 0.0, -1.2, 0.0], &params).unwrap();
-        eprintln!("HOME {s:?}");
-        let frames = chain.base_from_joint_frames(&s.q);
-        for f in frames { eprintln!("{}", f.translation.vector.transpose()); }
     }
 }

@@ -157,7 +157,9 @@ impl ArmChain {
             let joint_in_base = frame.transform_point(&Point3::origin()).coords;
             let linear = axis_in_base.cross(&(tool_in_base - joint_in_base));
             jacobian.fixed_view_mut::<3, 1>(0, i).copy_from(&linear);
-            jacobian.fixed_view_mut::<3, 1>(3, i).copy_from(&axis_in_base);
+            jacobian
+                .fixed_view_mut::<3, 1>(3, i)
+                .copy_from(&axis_in_base);
         }
         jacobian
     }
@@ -184,7 +186,10 @@ pub(crate) mod tests {
 
     /// The shipped PA-10 + Barrett arm chain.
     pub(crate) fn pa10() -> ArmChain {
-        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../scenes/robots/pa10-barrett.urdf");
+        let path = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../scenes/robots/pa10-barrett.urdf"
+        );
         RobotModel::from_file(Path::new(path))
             .expect("shipped URDF loads")
             .arm()

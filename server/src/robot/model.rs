@@ -272,11 +272,12 @@ fn arm_chain(robot: &urdf_rs::Robot) -> Result<ArmChain, RobotModelError> {
         match joint.joint_type {
             urdf_rs::JointType::Fixed => pending *= origin(joint),
             urdf_rs::JointType::Revolute => {
-                let axis = Unit::try_new(Vector3::from(*joint.axis.xyz), 1e-9).ok_or_else(|| {
-                    RobotModelError::ZeroAxis {
-                        joint: joint.name.clone(),
-                    }
-                })?;
+                let axis =
+                    Unit::try_new(Vector3::from(*joint.axis.xyz), 1e-9).ok_or_else(|| {
+                        RobotModelError::ZeroAxis {
+                            joint: joint.name.clone(),
+                        }
+                    })?;
                 joints.push(ArmJoint::new(
                     joint.name.clone(),
                     pending * origin(joint),
@@ -345,8 +346,10 @@ fn hand_joints(robot: &urdf_rs::Robot) -> Result<HandJoints, RobotModelError> {
 mod tests {
     use super::*;
 
-    pub(crate) const SHIPPED_URDF: &str =
-        concat!(env!("CARGO_MANIFEST_DIR"), "/../scenes/robots/pa10-barrett.urdf");
+    pub(crate) const SHIPPED_URDF: &str = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../scenes/robots/pa10-barrett.urdf"
+    );
 
     fn shipped() -> RobotModel {
         RobotModel::from_file(Path::new(SHIPPED_URDF)).expect("shipped URDF loads")
