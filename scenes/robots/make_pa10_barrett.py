@@ -28,8 +28,9 @@ HEADER = """<?xml version="1.0"?>
     origin, so the distal joint reads proximal / 3, 0-0.814 rad).
 
   Frames: the palm link's origin is the palm centre, z along the palm normal (towards the object);
-  each finger's proximal frame has x along the open finger, y towards the palm axis (where the tip
-  moves as it closes) and z the flexion axis, as in grasplab::motion::hand.
+  each finger link lies along its own x, z is the flexion axis. Proximal angle 0 is the BH8-280's
+  fully open finger, flat in the palm plane pointing away from the palm axis; 90 deg points it
+  along the palm normal; closing goes on to 140 deg (grasplab::motion::hand uses the same angles).
 -->
 """
 
@@ -133,7 +134,7 @@ FINGER_W, FINGER_T = 0.024, 0.018
 
 def finger(n, knuckle_parent, knuckle_xyz, spread_axis, base_rpy):
     """A finger: [spread or fixed] knuckle -> proximal -> distal. base_rpy turns the knuckle frame
-    into the finger's proximal frame (x along the palm normal, y inwards, z the flexion axis)."""
+    into the proximal link frame (x along the open finger, z the flexion axis)."""
     s = ""
     knuckle = f"f{n}_knuckle"
     if spread_axis is not None:
@@ -155,9 +156,6 @@ def finger(n, knuckle_parent, knuckle_xyz, spread_axis, base_rpy):
     return s
 
 
-# Proximal frames (columns x, y, z in the palm frame) at spread 0:
-#   fingers 1, 2: x = palm z, y = -palm y (towards finger 3), z = x cross y = palm x.
-#   finger 3:     x = palm z, y = +palm y, z = -palm x.
 def rpy_of(m):
     # URDF: R = Rz(yaw) Ry(pitch) Rx(roll).
     pitch = -math.asin(max(-1.0, min(1.0, m[2][0])))
@@ -184,8 +182,14 @@ def assert_same(a, b):
     assert all(abs(a[i][j] - b[i][j]) < 1e-9 for i in range(3) for j in range(3)), (a, b)
 
 
-R12 = [[0, 0, 1], [0, -1, 0], [1, 0, 0]]
-R3 = [[0, 0, -1], [0, 1, 0], [1, 0, 0]]
+# The finger frames of grasplab::motion::hand (x along the palm normal, y towards the palm axis,
+# z the flexion axis), turned by -90 deg about z so that each link lies along its own +x: at
+# proximal angle 0 the finger lies flat in the palm plane pointing away from the palm axis (the
+# BH8-280's fully open finger), at 90 deg it points along the palm normal.
+#   fingers 1, 2: link x = +palm y, y = palm z, z = palm x;
+#   finger 3:     link x = -palm y, y = palm z, z = -palm x.
+R12 = [[0, 0, 1], [1, 0, 0], [0, 1, 0]]
+R3 = [[0, 0, -1], [-1, 0, 0], [0, 1, 0]]
 # Finger 1 closes along Rz(-spread)(-y), finger 2 along Rz(+spread)(-y) (grasplab::motion::hand).
 out += finger(1, "palm", (0.025, 0, 0), (0, 0, -1), rpy_of(R12))
 out += finger(2, "palm", (-0.025, 0, 0), (0, 0, 1), rpy_of(R12))

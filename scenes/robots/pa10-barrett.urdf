@@ -19,8 +19,9 @@
     origin, so the distal joint reads proximal / 3, 0-0.814 rad).
 
   Frames: the palm link's origin is the palm centre, z along the palm normal (towards the object);
-  each finger's proximal frame has x along the open finger, y towards the palm axis (where the tip
-  moves as it closes) and z the flexion axis, as in grasplab::motion::hand.
+  each finger link lies along its own x, z is the flexion axis. Proximal angle 0 is the BH8-280's
+  fully open finger, flat in the palm plane pointing away from the palm axis; 90 deg points it
+  along the palm normal; closing goes on to 140 deg (grasplab::motion::hand uses the same angles).
 -->
 <robot name="pa10-barrett">
   <link name="base_link">
@@ -247,7 +248,7 @@
   <joint name="f1_proximal" type="revolute">
     <parent link="f1_knuckle"/>
     <child link="f1_proximal_link"/>
-    <origin xyz="0 0 0" rpy="3.14159265 -1.57079633 0"/>
+    <origin xyz="0 0 0" rpy="1.57079633 -0 1.57079633"/>
     <axis xyz="0 0 1"/>
     <limit lower="0" upper="2.44346" effort="1.5" velocity="1.5"/>
   </joint>
@@ -318,7 +319,7 @@
   <joint name="f2_proximal" type="revolute">
     <parent link="f2_knuckle"/>
     <child link="f2_proximal_link"/>
-    <origin xyz="0 0 0" rpy="3.14159265 -1.57079633 0"/>
+    <origin xyz="0 0 0" rpy="1.57079633 -0 1.57079633"/>
     <axis xyz="0 0 1"/>
     <limit lower="0" upper="2.44346" effort="1.5" velocity="1.5"/>
   </joint>
@@ -386,7 +387,7 @@
   <joint name="f3_proximal" type="revolute">
     <parent link="f3_knuckle"/>
     <child link="f3_proximal_link"/>
-    <origin xyz="0 0 0" rpy="0 -1.57079633 0"/>
+    <origin xyz="0 0 0" rpy="1.57079633 -0 -1.57079633"/>
     <axis xyz="0 0 1"/>
     <limit lower="0" upper="2.44346" effort="1.5" velocity="1.5"/>
   </joint>

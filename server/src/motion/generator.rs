@@ -34,7 +34,8 @@ pub struct ReachToGraspShape {
     /// Lift over the object along z_p, m (default `0.04`).
     pub lift: f64,
     /// Finger proximal angles at the start, at the widest aperture and at the end, rad
-    /// (default `0.6, 0.15, 0.45`).
+    /// (default `0.9, 0.35, 1.2`: half open at rest, opened wide at 60 %, closing past upright at the
+    /// end; 0 is a flat, fully open Barrett finger).
     pub fingers: [f64; 3],
 }
 
@@ -53,7 +54,7 @@ impl Default for ReachToGraspShape {
             rate: 100.0,
             overshoot: 0.12,
             lift: 0.04,
-            fingers: [0.6, 0.15, 0.45],
+            fingers: [0.9, 0.35, 1.2],
         }
     }
 }

@@ -3,9 +3,14 @@
 //!
 //! Frames: the hand (palm) frame has its origin at the palm centre and z along the palm normal,
 //! pointing at the object. Each finger frame (Figure 4) has its origin at the finger's proximal
-//! joint, x along the palm normal (where an open finger points), y towards the palm axis (where
-//! the tip moves as the finger closes) and z = x × y, the flexion axis. The proximal angle θ is 0
-//! for an open finger and grows as it closes; the tip moves in the finger's X–Y plane.
+//! joint, x along the palm normal, y towards the palm axis (where the tip moves as the finger
+//! closes) and z = x × y, the flexion axis. The tip moves in the finger's X–Y plane. The proximal
+//! angle θ is 0 for a fully open Barrett finger, which lies flat in the palm plane pointing away
+//! from the palm axis (along −y), and grows as the finger closes: at θ = 90° the proximal link
+//! points along the palm normal, beyond it the finger curls in towards the palm axis. An open
+//! hand is therefore wider than its knuckle spacing, as the BH8-280's is.
+
+use std::f64::consts::FRAC_PI_2;
 
 use nalgebra::{Isometry3, Matrix3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
 
@@ -149,10 +154,12 @@ impl HandKinematics for BarrettHand {
     }
 
     fn tip_in_finger(&self, proximal: f64) -> Point3<f64> {
-        let total = proximal + self.distal_from_proximal(proximal);
+        // Link directions are measured from the open (flat) direction, −y of the finger frame.
+        let link = proximal - FRAC_PI_2;
+        let total = link + self.distal_from_proximal(proximal);
         Point3::new(
-            self.proximal_length * proximal.cos() + self.distal_length * total.cos(),
-            self.proximal_length * proximal.sin() + self.distal_length * total.sin(),
+            self.proximal_length * link.cos() + self.distal_length * total.cos(),
+            self.proximal_length * link.sin() + self.distal_length * total.sin(),
             0.0,
         )
     }
@@ -171,12 +178,37 @@ mod tests {
         let hand = BarrettHand::default();
         for finger in 0..3 {
             let hand_from_finger = hand.hand_from_finger(finger, 0.0);
+            let knuckle = hand_from_finger * Point3::origin();
             let open = hand_from_finger * hand.tip_in_finger(0.0);
-            let closed = hand_from_finger * hand.tip_in_finger(1.5);
-            let r = |p: Point3<f64>| (p.x * p.x + p.y * p.y).sqrt();
-            assert!(open.z > 0.09, "open finger points at the object");
-            assert!(r(closed) < r(open) || closed.z < open.z);
+            let upright = hand_from_finger * hand.tip_in_finger(FRAC_PI_2);
+            let closed = hand_from_finger * hand.tip_in_finger(2.4);
+            // Distance from the knuckle towards the palm axis (finger 3 closes along +y,
+            // fingers 1 and 2 along -y at spread 0).
+            let inward = |p: Point3<f64>| {
+                let d = p - knuckle;
+                if finger == 2 { d.y } else { -d.y }
+            };
+            assert!(
+                inward(open) < -0.09,
+                "an open finger lies flat, pointing outwards"
+            );
+            assert!(
+                open.z.abs() < 0.04,
+                "flat, its distal link tipped up by 42 deg"
+            );
+            assert!(
+                upright.z > 0.06,
+                "at 90 deg the proximal link points at the object"
+            );
+            assert!(
+                inward(closed) > 0.05,
+                "a closed finger curls in past its knuckle"
+            );
         }
+        // The open hand is much wider than the knuckle spacing of 50 mm.
+        let f1 = hand.hand_from_finger(0, 0.0) * hand.tip_in_finger(0.0);
+        let f3 = hand.hand_from_finger(2, 0.0) * hand.tip_in_finger(0.0);
+        assert!((f1.y - f3.y).abs() > 0.2);
         // Spread π/2: fingers 1 and 2 face each other along x.
         let f1 = hand.hand_from_finger(0, std::f64::consts::FRAC_PI_2);
         assert!((f1.rotation * Vector3::y() - -Vector3::x()).norm() < 1e-12);

@@ -419,7 +419,8 @@ mod tests {
         let fit = fit_error(&skill, &demo, &BarrettHand::default()).unwrap();
         assert!(fit.position_rmse < 5e-3, "{fit:?}");
         assert!(fit.orientation_rmse < 0.02, "{fit:?}");
-        assert!(fit.finger_rmse < 0.01, "{fit:?}");
+        // The demonstrated fingers travel 0.85 rad (open wide, then close past upright).
+        assert!(fit.finger_rmse < 0.02, "{fit:?}");
     }
 
     #[test]
