@@ -11,4 +11,6 @@ pub mod motion;
 pub mod perception;
 pub mod robot;
 pub mod scene;
+pub mod session;
 pub mod store;
+pub mod telemetry;

@@ -4,6 +4,9 @@ use nalgebra::{DMatrix, DVector, Isometry3, Vector6};
 
 use crate::robot::kinematics::ArmChain;
 
+/// Pose error (m, with rad mixed in as the error vector is) below which the damping fades out.
+const DAMPING_FADE_ERROR: f64 = 0.01;
+
 /// Settings of [`solve`] and [`track`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct IkParams {
@@ -151,7 +154,11 @@ fn step(
             (Some(u), Some(v_t)) => (u, v_t),
             _ => unreachable!("SVD computed with u and v_t"),
         };
-        let lambda2 = params.damping * params.damping;
+        // The damping fades over the last centimetre of pose error: far from the target it keeps
+        // steps steady near singularities, close to it (where the linearisation is good) it
+        // would only slow convergence, notably with a joint locked at its limit.
+        let fade = (error.norm() / DAMPING_FADE_ERROR).min(1.0);
+        let lambda2 = (params.damping * fade).powi(2);
         let largest = svd.singular_values.max();
         let mut task = DVector::zeros(n);
         let mut null = DMatrix::identity(n, n);

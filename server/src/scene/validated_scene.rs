@@ -125,6 +125,15 @@ impl Scene {
     pub fn robot_urdf(&self) -> &FileRef {
         &self.robot_urdf
     }
+    /// Pose of the robot's base (its URDF root link) in the world: `robot.base_position`, axes
+    /// parallel to the world's.
+    pub fn world_from_robot_base(&self) -> nalgebra::Isometry3<f64> {
+        nalgebra::Isometry3::translation(
+            self.file.robot.base_position[0],
+            self.file.robot.base_position[1],
+            self.file.robot.base_position[2],
+        )
+    }
     /// Where a reference resolves, if the file exists.
     pub fn resolve(&self, reference: &FileRef) -> Option<PathBuf> {
         reference.resolve(&self.roots)

@@ -1,0 +1,145 @@
+//! The simulated robot: a rapier world built from the scene, the PA-10 + Barrett URDF as a
+//! multibody, and the trial of Section 4.2.1 run in it. Only this module knows rapier.
+
+mod contacts;
+mod convert;
+mod params;
+mod reverse_check;
+mod robot_body;
+mod trial_runner;
+mod world;
+
+use std::sync::Mutex;
+
+use nalgebra::Isometry3;
+
+pub use params::SimParams;
+pub use trial_runner::{REACH_ORIENTATION_TOLERANCE, REACH_POSITION_TOLERANCE};
+
+use super::ik::home_posture;
+use super::interface::{GraspAttempt, Robot, RobotError, RobotKind, SceneObservation};
+use super::model::RobotModel;
+use super::trial::TrialOutcome;
+use crate::perception::{
+    Observation, PoseEstimationParams, SceneRepresentation, estimate_pose, object_model,
+};
+use crate::scene::{Scene, SceneInstance};
+use trial_runner::TrialSetup;
+
+/// The robot and scene in simulation; `reset` draws a new object placement.
+pub struct SimRobot {
+    scene: Scene,
+    model: RobotModel,
+    params: SimParams,
+    home: Vec<f64>,
+    state: Mutex<State>,
+}
+
+struct State {
+    seed: u64,
+    instance: SceneInstance,
+}
+
+impl SimRobot {
+    /// The scene's robot (its `robot.urdf`) in the scene, objects placed for `seed`.
+    pub fn new(scene: Scene, params: SimParams, seed: u64) -> Result<Self, RobotError> {
+        let path = scene.resolve(scene.robot_urdf()).ok_or_else(|| {
+            RobotError::Backend(format!(
+                "robot model {} not found",
+                scene.robot_urdf().as_str()
+            ))
+        })?;
+        let model = RobotModel::from_file(&path).map_err(|e| RobotError::Backend(e.to_string()))?;
+        Ok(Self::with_model(scene, model, params, seed))
+    }
+
+    /// A simulated `model` in `scene`, objects placed for `seed`.
+    pub fn with_model(scene: Scene, model: RobotModel, params: SimParams, seed: u64) -> Self {
+        let instance = scene.instance(seed);
+        Self {
+            scene,
+            model,
+            params,
+            home: home_posture(),
+            state: Mutex::new(State { seed, instance }),
+        }
+    }
+
+    /// The scene.
+    pub fn scene(&self) -> &Scene {
+        &self.scene
+    }
+
+    /// The robot model.
+    pub fn model(&self) -> &RobotModel {
+        &self.model
+    }
+
+    /// The simulation settings.
+    pub fn params(&self) -> &SimParams {
+        &self.params
+    }
+
+    /// Where the objects are this trial (the ground truth pose estimation aims for).
+    pub fn instance(&self) -> SceneInstance {
+        self.lock().instance.clone()
+    }
+
+    fn lock(&self) -> std::sync::MutexGuard<'_, State> {
+        // A panic inside a trial leaves no partial state behind: the world is rebuilt per trial.
+        self.state.lock().unwrap_or_else(|e| e.into_inner())
+    }
+}
+
+impl Robot for SimRobot {
+    fn kind(&self) -> RobotKind {
+        RobotKind::Sim
+    }
+
+    fn world_from_hand_rest(&self) -> Isometry3<f64> {
+        self.scene.world_from_robot_base() * self.model.arm().base_from_tool(&self.home)
+    }
+
+    fn observe(&self) -> Result<SceneObservation, RobotError> {
+        let (seed, instance) = {
+            let state = self.lock();
+            (state.seed, state.instance.clone())
+        };
+        let observation = Observation::all_cameras(&self.scene, &instance, seed);
+        let cloud = observation.cloud_in_world();
+        let model = object_model(self.scene.target(), self.scene.ecvd());
+        let initial = self.scene.nominal_instance().world_from_target();
+        let estimate = estimate_pose(&model, &cloud, &initial, &PoseEstimationParams::default())
+            .map_err(|e| RobotError::Observation(e.to_string()))?;
+        let observed = cloud.len();
+        let representation = SceneRepresentation::new(cloud, &model, estimate.world_from_object);
+        Ok(SceneObservation {
+            world_from_object: representation.world_from_object(),
+            ecvds_in_world: representation.all().map(|(e, _)| *e).collect(),
+            observed,
+            support: estimate.support,
+        })
+    }
+
+    fn execute(&self, attempt: &GraspAttempt) -> Result<TrialOutcome, RobotError> {
+        let instance = self.lock().instance.clone();
+        let setup = TrialSetup {
+            scene: &self.scene,
+            instance: &instance,
+            model: &self.model,
+            home: &self.home,
+            params: &self.params,
+        };
+        trial_runner::run(&setup, attempt)
+    }
+
+    fn reset(&self, seed: u64) -> Result<(), RobotError> {
+        let mut state = self.lock();
+        state.seed = seed;
+        state.instance = self.scene.instance(seed);
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests;

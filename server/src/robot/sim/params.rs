@@ -1,0 +1,87 @@
+//! Settings of the simulated trial: physics step, finger drives, closing, lifting, holding.
+
+use crate::robot::reward::RewardParams;
+
+/// How the simulator runs a trial. Every field has a default that the tests and benchmarks use.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SimParams {
+    /// Fixed physics time step, s (default `1/400`).
+    pub dt: f64,
+    /// Solver iterations per step; rapier runs them as substeps of `dt` (default `4`).
+    pub solver_iterations: usize,
+    /// Time the objects settle on the table before the reach, s (default `0.2`).
+    pub settle_time: f64,
+    /// Arm servo stiffness per unit inertia, 1/s² (default `(2π · 20 Hz)² ≈ 15791`).
+    pub arm_stiffness: f64,
+    /// Arm servo damping per unit inertia, 1/s (default `2 · 2π · 20 Hz ≈ 251`, critical).
+    pub arm_damping: f64,
+    /// Proximal finger drive stiffness, N m/rad (default `30`).
+    pub finger_stiffness: f64,
+    /// Proximal finger drive damping, N m s/rad (default `0.6`).
+    pub finger_damping: f64,
+    /// Largest proximal finger torque (the stall torque), N m (default `1.5`; about 15 N at a
+    /// fingertip 0.1 m out, the BH8-280's rated fingertip force).
+    pub finger_max_torque: f64,
+    /// Spread drive stiffness, N m/rad (default `40`).
+    pub spread_stiffness: f64,
+    /// Largest spread torque, N m (default `3`).
+    pub spread_max_torque: f64,
+    /// Coulomb friction of the robot's surfaces (default `1.0`, rubber finger pads; a contact
+    /// uses the average of its two surfaces' coefficients, rapier's default rule).
+    pub hand_friction: f64,
+    /// Rate at which all fingers close, rad/s (default `1.2`).
+    pub close_rate: f64,
+    /// A finger counts as stalled once its target leads its angle by this much, rad
+    /// (default `0.08`).
+    pub stall_lag: f64,
+    /// After stalling, the target is held this far beyond the stall angle so the motor keeps
+    /// squeezing at its torque limit, rad (default `0.3`).
+    pub squeeze: f64,
+    /// Torque a stalled finger resists being pushed open with, N m (default `8`). The BH8's
+    /// worm gears do not backdrive: once a finger stalls, another finger pushing the object
+    /// cannot open it, while it can still close further if the object slips.
+    pub finger_holding_torque: f64,
+    /// Longest closing phase, s (default `2.5`).
+    pub close_timeout: f64,
+    /// Time after the last finger stalls before the lift starts, s (default `0.2`).
+    pub close_settle: f64,
+    /// Lift height, m (default `0.12`).
+    pub lift_height: f64,
+    /// Lift duration, s (default `1.0`).
+    pub lift_duration: f64,
+    /// Hold duration, s (default `1.0`).
+    pub hold_duration: f64,
+    /// Period of the recorded trajectory samples, s (default `0.02`).
+    pub sample_period: f64,
+    /// Reward formula parameters.
+    pub reward: RewardParams,
+}
+
+impl Default for SimParams {
+    fn default() -> Self {
+        Self {
+            dt: 1.0 / 400.0,
+            solver_iterations: 4,
+            settle_time: 0.2,
+            arm_stiffness: (2.0 * std::f64::consts::PI * 150.0).powi(2),
+            arm_damping: 2.0 * 2.0 * std::f64::consts::PI * 150.0,
+            finger_stiffness: 30.0,
+            finger_damping: 0.6,
+            finger_max_torque: 1.5,
+            spread_stiffness: 40.0,
+            spread_max_torque: 3.0,
+            hand_friction: 1.0,
+            close_rate: 1.2,
+            stall_lag: 0.08,
+            squeeze: 0.3,
+            finger_holding_torque: 8.0,
+            close_timeout: 2.5,
+            close_settle: 0.2,
+            lift_height: 0.12,
+            lift_duration: 1.0,
+            hold_duration: 1.0,
+            sample_period: 0.02,
+            reward: RewardParams::default(),
+        }
+    }
+}
