@@ -41,6 +41,8 @@ enum Command {
         #[command(subcommand)]
         command: DemonstrationCommand,
     },
+    /// Run one simulated grasp trial and print its result.
+    Grasp(grasplab::session::command::GraspArgs),
     /// Run a benchmark.
     Bench {
         #[command(subcommand)]
@@ -72,6 +74,8 @@ enum DemonstrationCommand {
 enum Bench {
     /// The continuum-armed bandit benchmark of Section 4.1 (Table 1 and Figure 8).
     Bandits(grasplab::bandit::command::BanditBenchArgs),
+    /// Simulated trials of a scene's demonstrated grasps: simulated against wall time.
+    Sim(grasplab::session::command::SimBenchArgs),
 }
 
 fn main() -> anyhow::Result<()> {
@@ -110,6 +114,16 @@ fn main() -> anyhow::Result<()> {
             which: Bench::Bandits(args),
         } => {
             print!("{}", grasplab::bandit::command::run(&args)?);
+            Ok(())
+        }
+        Command::Bench {
+            which: Bench::Sim(args),
+        } => {
+            print!("{}", grasplab::session::command::bench(&args)?);
+            Ok(())
+        }
+        Command::Grasp(args) => {
+            print!("{}", grasplab::session::command::grasp(&args)?);
             Ok(())
         }
     }

@@ -1,0 +1,8 @@
+//! Sessions: a learner, a controller and a robot working through trials. For now the pieces
+//! every trial needs — turning a grasp in the object frame into the plans a robot executes — and
+//! the commands that run single simulated trials.
+
+mod attempt;
+pub mod command;
+
+pub use attempt::{AttemptError, PlannedGrasp, load_scene_skill, plan_attempt};
