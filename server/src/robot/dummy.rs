@@ -158,3 +158,45 @@ impl Robot for DummyRobot {
         Ok(())
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::{SceneLibrary, SceneName};
+
+    fn dummy() -> DummyRobot {
+        let scene = SceneLibrary::shipped()
+            .load(&SceneName::new("wooden-box").unwrap())
+            .unwrap()
+            .scene;
+        let sites = [DemonstratedGrasp {
+            params: [0.0, -0.025, 0.14, 0.0, 0.0, 0.0],
+            reward: 0.9,
+        }];
+        DummyRobot::new(scene, &sites, 0.03, 1)
+    }
+
+    #[test]
+    fn the_dummy_reward_peaks_at_its_site_and_falls_away() {
+        let robot = dummy();
+        let space = robot.scene.grasp_space().clone();
+        let at = |p: [f64; 6]| robot.reward_at(&space.object_from_hand(&p));
+        assert!((at([0.0, -0.025, 0.14, 0.0, 0.0, 0.0]) - 0.9).abs() < 1e-12);
+        let near = at([0.01, -0.025, 0.14, 0.0, 0.0, 0.0]);
+        let far = at([0.1, -0.025, 0.14, 0.0, 0.0, 0.0]);
+        assert!(0.9 > near && near > far && far >= 0.0, "{near} {far}");
+    }
+
+    #[test]
+    fn the_dummy_observes_the_true_pose_and_resets_deterministically() {
+        let robot = dummy();
+        let a = robot.observe().unwrap().world_from_object;
+        robot.reset(5).unwrap();
+        let b = robot.observe().unwrap().world_from_object;
+        robot.reset(1).unwrap();
+        let c = robot.observe().unwrap().world_from_object;
+        assert_ne!(a, b);
+        assert_eq!(a, c);
+        assert!(!robot.observe().unwrap().ecvds_in_world.is_empty());
+    }
+}

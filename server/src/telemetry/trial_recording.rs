@@ -276,3 +276,52 @@ fn summary(outcome: &TrialOutcome) -> serde_json::Value {
     }
     value
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::motion::PlanParams;
+    use crate::robot::{DummyRobot, Robot};
+    use crate::scene::{SceneLibrary, SceneName};
+    use crate::session::{load_scene_skill, plan_attempt};
+
+    #[test]
+    fn a_dummy_trial_is_written_as_an_rrd_file() {
+        let scene = SceneLibrary::shipped()
+            .load(&SceneName::new("paddle-clutter").unwrap())
+            .unwrap()
+            .scene;
+        let skill = load_scene_skill(&scene).unwrap();
+        let robot = DummyRobot::new(scene.clone(), &[], 0.03, 1);
+        let observation = robot.observe().unwrap();
+        let planned = plan_attempt(
+            &scene,
+            &skill,
+            &observation,
+            &robot.world_from_hand_rest(),
+            &[0.0, 0.0, 0.12, 0.0, 0.0, 0.0],
+            &PlanParams::default(),
+        )
+        .unwrap();
+        let outcome = robot.execute(&planned.attempt).unwrap();
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("trial.rrd");
+        write_trial(
+            &path,
+            &TrialRecording {
+                scene: &scene,
+                instance: &scene.instance(1),
+                model: None,
+                observation: Some(&observation),
+                plan: Some(&planned.attempt.plan),
+                unreactive_plan: planned.attempt.unreactive_plan.as_ref(),
+                outcome: &outcome,
+            },
+        )
+        .unwrap();
+        let bytes = std::fs::read(&path).unwrap();
+        assert!(bytes.len() > 10_000, "{} bytes", bytes.len());
+        // Rerun files start with the "RRF2" magic.
+        assert_eq!(&bytes[..4], b"RRF2");
+    }
+}
