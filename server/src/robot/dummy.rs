@@ -133,12 +133,7 @@ impl Robot for DummyRobot {
             stalled: vec![reward > 0.0; 3],
             clutter_contacts: Vec::new(),
             reverse_check: None,
-            tracking: Tracking {
-                max_position_error: 0.0,
-                rms_position_error: 0.0,
-                max_orientation_error: 0.0,
-                max_ik_residual: 0.0,
-            },
+            tracking: Tracking::default(),
             phases: vec![PhaseSpan {
                 phase: Phase::Reach,
                 start: plan.times[0],

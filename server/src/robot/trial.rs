@@ -82,7 +82,7 @@ pub struct ReverseCheck {
 }
 
 /// How well the arm followed its joint targets during the reach.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
 pub struct Tracking {
     /// Largest distance between the planned and the actual palm position, m.
     pub max_position_error: f64,

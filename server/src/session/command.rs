@@ -221,6 +221,9 @@ pub struct SimBenchArgs {
     /// Trials (demonstrated grasps in turn, placement seeds 1, 2, …).
     #[arg(long, default_value_t = 7)]
     pub trials: usize,
+    /// Run this grasp (x,y,z,rx,ry,rz) in every trial instead of the demonstrated ones.
+    #[arg(long, value_parser = parse_grasp, allow_hyphen_values = true)]
+    pub grasp: Option<[f64; 6]>,
     /// Directory of the shipped scenes (default: the repository's scenes/).
     #[arg(long)]
     pub scenes_dir: Option<PathBuf>,
@@ -255,8 +258,8 @@ pub fn bench(args: &SimBenchArgs) -> anyhow::Result<String> {
     let mut factors = Vec::new();
     let (mut simulated, mut wall) = (0.0, 0.0);
     for k in 0..args.trials {
-        let grasp = grasps[k % grasps.len()].params;
-        bar.set_message(format!("grasp {}", k % grasps.len() + 1));
+        let grasp = args.grasp.unwrap_or(grasps[k % grasps.len()].params);
+        bar.set_message(format!("trial {}", k + 1));
         let robot = SimRobot::new(scene.clone(), SimParams::default(), k as u64 + 1)?;
         let trial = run_trial(robot, &skill, &grasp, &PlanParams::default())?;
         let o = &trial.outcome;

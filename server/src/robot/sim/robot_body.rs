@@ -192,31 +192,30 @@ impl RobotBody {
         }
         mb.add_dof_coupling(coupling(spread[0], spread[1], 1.0));
         for (joint, limit) in robot.arm.iter().zip(&limits) {
-            let data = &mut mb.link_mut(joint.link).expect("link").joint.data;
-            data.set_motor_model(JointAxis::AngX, MotorModel::AccelerationBased);
-            data.set_motor_position(
-                JointAxis::AngX,
-                0.0,
-                params.arm_stiffness as Real,
-                params.arm_damping as Real,
-            );
-            data.set_motor_max_force(JointAxis::AngX, limit.effort as Real);
+            let servo = Motor {
+                model: MotorModel::AccelerationBased,
+                stiffness: params.arm_stiffness,
+                damping: params.arm_damping,
+                max_force: limit.effort,
+            };
+            servo.install(mb, *joint);
         }
+        let finger = Motor {
+            model: MotorModel::ForceBased,
+            stiffness: params.finger_stiffness,
+            damping: params.finger_damping,
+            max_force: params.finger_max_torque,
+        };
         for joint in proximal {
-            let data = &mut mb.link_mut(joint.link).expect("link").joint.data;
-            data.set_motor_model(JointAxis::AngX, MotorModel::ForceBased);
-            data.set_motor_position(
-                JointAxis::AngX,
-                0.0,
-                params.finger_stiffness as Real,
-                params.finger_damping as Real,
-            );
-            data.set_motor_max_force(JointAxis::AngX, params.finger_max_torque as Real);
+            finger.install(mb, joint);
         }
-        let data = &mut mb.link_mut(spread[0].link).expect("link").joint.data;
-        data.set_motor_model(JointAxis::AngX, MotorModel::ForceBased);
-        data.set_motor_position(JointAxis::AngX, 0.0, params.spread_stiffness as Real, 1.0);
-        data.set_motor_max_force(JointAxis::AngX, params.spread_max_torque as Real);
+        let spread_drive = Motor {
+            model: MotorModel::ForceBased,
+            stiffness: params.spread_stiffness,
+            damping: 1.0,
+            max_force: params.spread_max_torque,
+        };
+        spread_drive.install(mb, spread[0]);
         robot.set_arm_posture(physics, arm_posture);
         Ok(robot)
     }
@@ -340,17 +339,11 @@ impl RobotBody {
         for (k, joint) in self.arm.iter().enumerate() {
             let (lo, hi) = self.arm_limits[k];
             let limit = self.arm_velocity_limits[k];
-            let data = &mut mb.link_mut(joint.link).expect("link").joint.data;
-            let (stiffness, damping) = data
-                .motor(JointAxis::AngX)
-                .map(|m| (m.stiffness, m.damping))
-                .unwrap_or((0.0, 0.0));
-            data.set_motor(
-                JointAxis::AngX,
-                targets[k].clamp(lo, hi) as Real,
-                velocities[k].clamp(-limit, limit) as Real,
-                stiffness,
-                damping,
+            retarget(
+                mb,
+                *joint,
+                targets[k].clamp(lo, hi),
+                velocities[k].clamp(-limit, limit),
             );
         }
     }
@@ -372,32 +365,14 @@ impl RobotBody {
         let (slo, shi) = self.spread_limits;
         let mb = self.multibody_mut(physics);
         for (f, (joint, target)) in self.proximal.iter().zip(proximal).enumerate() {
-            let data = &mut mb.link_mut(joint.link).expect("link").joint.data;
             if let Some(torques) = max_torques {
+                let data = &mut mb.link_mut(joint.link).expect("link").joint.data;
                 data.set_motor_max_force(JointAxis::AngX, torques[f] as Real);
             }
-            let (stiffness, damping) = data
-                .motor(JointAxis::AngX)
-                .map(|m| (m.stiffness, m.damping))
-                .unwrap_or((0.0, 0.0));
-            data.set_motor_position(
-                JointAxis::AngX,
-                target.clamp(lo, hi + 0.5) as Real,
-                stiffness,
-                damping,
-            );
+            // A target a little past the closed limit lets a finger there keep squeezing.
+            retarget(mb, *joint, target.clamp(lo, hi + 0.5), 0.0);
         }
-        let data = &mut mb.link_mut(self.spread[0].link).expect("link").joint.data;
-        let (stiffness, damping) = data
-            .motor(JointAxis::AngX)
-            .map(|m| (m.stiffness, m.damping))
-            .unwrap_or((0.0, 0.0));
-        data.set_motor_position(
-            JointAxis::AngX,
-            spread.clamp(slo, shi) as Real,
-            stiffness,
-            damping,
-        );
+        retarget(mb, self.spread[0], spread.clamp(slo, shi), 0.0);
     }
 
     /// The proximal angle range, rad.
@@ -410,6 +385,46 @@ impl RobotBody {
         let name = &self.link_names[link];
         name == "palm" || name.starts_with('f')
     }
+}
+
+/// A position motor's settings.
+struct Motor {
+    model: MotorModel,
+    stiffness: f64,
+    damping: f64,
+    max_force: f64,
+}
+
+impl Motor {
+    /// Puts this motor on `joint`, targeting 0 until retargeted.
+    fn install(&self, mb: &mut Multibody, joint: JointRef) {
+        let data = &mut mb.link_mut(joint.link).expect("link").joint.data;
+        data.set_motor_model(JointAxis::AngX, self.model);
+        data.set_motor_position(
+            JointAxis::AngX,
+            0.0,
+            self.stiffness as Real,
+            self.damping as Real,
+        );
+        data.set_motor_max_force(JointAxis::AngX, self.max_force as Real);
+    }
+}
+
+/// Moves the target of `joint`'s motor to `position` (rad) and `velocity` (rad/s), keeping its
+/// gains.
+fn retarget(mb: &mut Multibody, joint: JointRef, position: f64, velocity: f64) {
+    let data = &mut mb.link_mut(joint.link).expect("link").joint.data;
+    let (stiffness, damping) = data
+        .motor(JointAxis::AngX)
+        .map(|m| (m.stiffness, m.damping))
+        .unwrap_or((0.0, 0.0));
+    data.set_motor(
+        JointAxis::AngX,
+        position as Real,
+        velocity as Real,
+        stiffness,
+        damping,
+    );
 }
 
 fn coupling(driver: JointRef, driven: JointRef, ratio: f64) -> MultibodyDofCoupling {

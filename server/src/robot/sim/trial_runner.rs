@@ -385,12 +385,7 @@ fn empty_outcome(params: &SimParams, started: Instant) -> TrialOutcome {
         stalled: vec![false; 3],
         clutter_contacts: Vec::new(),
         reverse_check: None,
-        tracking: Tracking {
-            max_position_error: 0.0,
-            rms_position_error: 0.0,
-            max_orientation_error: 0.0,
-            max_ik_residual: 0.0,
-        },
+        tracking: Tracking::default(),
         phases: Vec::new(),
         link_names: Vec::new(),
         sample_period: params.sample_period,
