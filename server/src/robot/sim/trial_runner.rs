@@ -202,7 +202,6 @@ pub fn run(setup: &TrialSetup<'_>, attempt: &GraspAttempt) -> Result<TrialOutcom
 
     // Reach: joint targets and finger angles interpolated between the plan's samples.
     run.begin(Phase::Reach, &world);
-    let reach_start = world.time;
     let plan_end = plan.times[plan.times.len() - 1] - plan.times[0];
     let steps = (plan_end / dt).round() as usize;
     let mut contacts = ContactLog::default();
@@ -221,7 +220,6 @@ pub fn run(setup: &TrialSetup<'_>, attempt: &GraspAttempt) -> Result<TrialOutcom
         let planned = plan.world_from_hand[i].lerp_slerp(&plan.world_from_hand[i + 1], s);
         errors.add(&planned, &world.robot.world_from_hand(&world.physics));
     }
-    let _ = reach_start;
     let reach_end = reach[reach.len() - 1].clone();
 
     // Close: every finger's target advances at the same rate until the finger lags behind it
@@ -290,7 +288,6 @@ pub fn run(setup: &TrialSetup<'_>, attempt: &GraspAttempt) -> Result<TrialOutcom
     let fingers0 = world.robot.proximal_angles(&world.physics);
     let hand_from_object0 =
         world.robot.world_from_hand(&world.physics).inverse() * world.world_from_target();
-    let lift_start = world.time;
     let lift_steps = (params.lift_duration / dt).round() as usize;
     let mut max_rise: f64 = 0.0;
     for k in 1..=lift_steps {
@@ -299,25 +296,16 @@ pub fn run(setup: &TrialSetup<'_>, attempt: &GraspAttempt) -> Result<TrialOutcom
         let q = lerp_vec(&lift_path[i], &lift_path[i + 1], u - i as f64);
         let v = rate(&lift_path[i], &lift_path[i + 1], 0.01);
         world.robot.drive_arm(&mut world.physics, &q, &v);
-        let angles = world.robot.proximal_angles(&world.physics);
-        let (t, torques) = grip.command(&angles, &targets, &done, params);
-        world
-            .robot
-            .drive_fingers_with(&mut world.physics, &t, Some(&torques), spread);
+        grip.drive(&mut world, &targets, &done, params, spread);
         run.step(&mut world, Phase::Lift, None);
         max_rise = max_rise.max(world.world_from_target().translation.vector.z - z0);
     }
-    let _ = lift_start;
     run.begin(Phase::Hold, &world);
     let lifted_q = lift_path[lift_samples].clone();
     let hold_start = world.time;
     while world.time - hold_start < params.hold_duration - 1e-9 {
         world.robot.drive_arm(&mut world.physics, &lifted_q, &still);
-        let angles = world.robot.proximal_angles(&world.physics);
-        let (t, torques) = grip.command(&angles, &targets, &done, params);
-        world
-            .robot
-            .drive_fingers_with(&mut world.physics, &t, Some(&torques), spread);
+        grip.drive(&mut world, &targets, &done, params, spread);
         run.step(&mut world, Phase::Hold, None);
         max_rise = max_rise.max(world.world_from_target().translation.vector.z - z0);
     }
@@ -431,6 +419,24 @@ impl Grip {
             }
         }
         (t, torques)
+    }
+}
+
+impl Grip {
+    /// Commands the fingers of `world` as [`Grip::command`] says.
+    fn drive(
+        &mut self,
+        world: &mut SimWorld,
+        targets: &[f64; 3],
+        done: &[bool; 3],
+        params: &SimParams,
+        spread: f64,
+    ) {
+        let angles = world.robot.proximal_angles(&world.physics);
+        let (t, torques) = self.command(&angles, targets, done, params);
+        world
+            .robot
+            .drive_fingers_with(&mut world.physics, &t, Some(&torques), spread);
     }
 }
 

@@ -160,7 +160,7 @@ impl SimWorld {
         Ok(Self {
             physics,
             objects,
-            target: instance_target(scene),
+            target: scene.target_index(),
             robot,
             owners,
             time: 0.0,
@@ -189,10 +189,6 @@ impl SimWorld {
     pub fn world_from_target(&self) -> Isometry3<f64> {
         self.world_from_object(self.target)
     }
-}
-
-fn instance_target(scene: &Scene) -> usize {
-    scene.target_index()
 }
 
 /// A collider for one part; cylinders are along z in our scenes and along y in parry.
