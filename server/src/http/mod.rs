@@ -10,6 +10,8 @@ mod json;
 mod learners;
 mod motions;
 mod scenes;
+#[cfg(test)]
+mod test_support;
 
 pub use error::{ApiError, ErrorBody};
 
@@ -129,41 +131,12 @@ pub fn app(state: AppState) -> Router {
 
 #[cfg(test)]
 mod tests {
-    use super::*;
-    use crate::store::Store;
-    use axum::body::Body;
-    use axum::http::{Request, StatusCode};
-    use tower::ServiceExt;
-
-    fn test_app() -> Router {
-        let store = Arc::new(Store::in_memory().unwrap());
-        app(AppState::load(store, SceneLibrary::shipped()).unwrap())
-    }
-
-    async fn send(
-        app: &Router,
-        method: &str,
-        uri: &str,
-        body: &str,
-    ) -> (StatusCode, serde_json::Value) {
-        let req = Request::builder()
-            .method(method)
-            .uri(uri)
-            .header("content-type", "application/json")
-            .body(Body::from(body.to_owned()))
-            .unwrap();
-        let res = app.clone().oneshot(req).await.unwrap();
-        let status = res.status();
-        let bytes = axum::body::to_bytes(res.into_body(), usize::MAX)
-            .await
-            .unwrap();
-        let v = serde_json::from_slice(&bytes).unwrap_or(serde_json::Value::Null);
-        (status, v)
-    }
+    use super::test_support::{send, test_app};
+    use axum::http::StatusCode;
 
     #[tokio::test]
     async fn errors_have_the_stable_shape_and_name_the_field() {
-        let app = test_app();
+        let (app, _) = test_app();
         let (s, v) = send(&app, "POST", "/api/learners", "{\"bounds\": [[0, 1]").await;
         assert_eq!(s, StatusCode::BAD_REQUEST);
         assert_eq!(v["error"], "malformed_json");
@@ -191,7 +164,7 @@ mod tests {
 
     #[tokio::test]
     async fn openapi_lists_every_learner_route() {
-        let app = test_app();
+        let (app, _) = test_app();
         let (s, v) = send(&app, "GET", "/api/openapi.json", "").await;
         assert_eq!(s, StatusCode::OK);
         let paths = v["paths"].as_object().unwrap();

@@ -185,32 +185,10 @@ pub async fn plan_motion(
 
 #[cfg(test)]
 mod tests {
-    use crate::http::{AppState, app};
-    use crate::store::Store;
-    use axum::Router;
+    use crate::http::test_support::{call, request, test_app};
     use axum::body::Body;
     use axum::http::{Request, StatusCode};
     use serde_json::{Value, json};
-    use std::sync::Arc;
-    use tower::ServiceExt;
-
-    fn test_app() -> (Router, Arc<Store>) {
-        let store = Arc::new(Store::in_memory().unwrap());
-        let state = AppState::load(store.clone(), crate::scene::SceneLibrary::shipped()).unwrap();
-        (app(state), store)
-    }
-
-    async fn call(app: &Router, req: Request<Body>) -> (StatusCode, Value) {
-        let res = app.clone().oneshot(req).await.unwrap();
-        let status = res.status();
-        let bytes = axum::body::to_bytes(res.into_body(), usize::MAX)
-            .await
-            .unwrap();
-        (
-            status,
-            serde_json::from_slice(&bytes).unwrap_or(Value::Null),
-        )
-    }
 
     fn upload(file_name: &str, content: &str) -> Request<Body> {
         let body = format!(
@@ -224,14 +202,11 @@ mod tests {
     }
 
     fn get(uri: &str) -> Request<Body> {
-        Request::get(uri).body(Body::empty()).unwrap()
+        request("GET", uri, Body::empty())
     }
 
     fn post_json(uri: &str, v: &Value) -> Request<Body> {
-        Request::post(uri)
-            .header("content-type", "application/json")
-            .body(Body::from(v.to_string()))
-            .unwrap()
+        request("POST", uri, v.to_string())
     }
 
     #[tokio::test]

@@ -4,8 +4,7 @@ use super::AppState;
 use super::error::{ApiError, ErrorBody};
 use super::json::{ApiJson, ApiQuery};
 use crate::perception::{
-    EcvdCloud, PlyFormat, PoseEstimationParams, estimate_pose, extract, object_model, read_ply,
-    write_ply,
+    EcvdCloud, PlyFormat, PoseEstimate, extract, locate_target, read_ply, write_ply,
 };
 use crate::scene::{
     FieldIssue, LibraryError, SceneError, SceneGeometry, SceneName, ValidatedScene,
@@ -289,6 +288,19 @@ pub struct PoseOut {
 
 /// Upload an ECVD cloud (PLY, world frame), e.g. from a real vision system: it is stored under
 /// the data directory and the target's pose is estimated from it.
+impl From<&PoseEstimate> for PoseOut {
+    fn from(estimate: &PoseEstimate) -> Self {
+        let t = estimate.world_from_object.translation.vector;
+        let q = estimate.world_from_object.rotation.coords;
+        PoseOut {
+            position: [t.x, t.y, t.z],
+            quaternion: [q.x, q.y, q.z, q.w],
+            residual: estimate.residual,
+            inliers: estimate.inliers,
+        }
+    }
+}
+
 #[utoipa::path(post, path = "/api/scenes/{name}/ecvd", tag = "scenes",
     params(("name" = String, Path, description = "Scene name")),
     request_body(content = Vec<u8>, content_type = "application/octet-stream",
@@ -306,23 +318,10 @@ pub async fn upload_ecvd(
         let scene = scenes.load(&name)?.scene;
         let cloud = read_ply(&body).map_err(|e| ApiError::invalid(format!("body: {e}")))?;
         let id = scenes.store_observation(&name, "ply", &body)?;
-        let model = object_model(scene.target(), scene.ecvd());
-        let initial = scene.nominal_instance().world_from_target();
-        let (pose, pose_error) =
-            match estimate_pose(&model, &cloud, &initial, &PoseEstimationParams::default()) {
-                Ok(p) => {
-                    let t = p.world_from_object.translation.vector;
-                    let q = p.world_from_object.rotation.coords;
-                    let pose = PoseOut {
-                        position: [t.x, t.y, t.z],
-                        quaternion: [q.x, q.y, q.z, q.w],
-                        residual: p.residual,
-                        inliers: p.inliers,
-                    };
-                    (Some(pose), None)
-                }
-                Err(e) => (None, Some(e.to_string())),
-            };
+        let (pose, pose_error) = match locate_target(&scene, &cloud) {
+            Ok(found) => (Some(PoseOut::from(&found.estimate)), None),
+            Err(e) => (None, Some(e.to_string())),
+        };
         Ok(EcvdUploadResponse {
             id,
             count: cloud.len(),
@@ -337,43 +336,18 @@ pub async fn upload_ecvd(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::http::test_support::{call_raw, json, request, test_app_with_data};
     use crate::scene::SceneLibrary;
-    use crate::store::Store;
     use axum::Router;
-    use axum::body::Body;
-    use axum::http::Request;
-    use std::sync::Arc;
-    use tower::ServiceExt;
-
-    fn test_app(data: &std::path::Path) -> Router {
-        let store = Arc::new(Store::in_memory().unwrap());
-        let builtin = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenes");
-        super::super::app(AppState::load(store, SceneLibrary::new(builtin, Some(data))).unwrap())
-    }
 
     async fn send(app: &Router, method: &str, uri: &str, body: Vec<u8>) -> (StatusCode, Vec<u8>) {
-        let req = Request::builder()
-            .method(method)
-            .uri(uri)
-            .header("content-type", "application/json")
-            .body(Body::from(body))
-            .unwrap();
-        let res = app.clone().oneshot(req).await.unwrap();
-        let status = res.status();
-        let bytes = axum::body::to_bytes(res.into_body(), usize::MAX)
-            .await
-            .unwrap();
-        (status, bytes.to_vec())
-    }
-
-    fn json(bytes: &[u8]) -> serde_json::Value {
-        serde_json::from_slice(bytes).unwrap_or(serde_json::Value::Null)
+        call_raw(app, request(method, uri, body)).await
     }
 
     #[tokio::test]
     async fn scenes_are_listed_shown_uploaded_and_bad_uploads_named() {
         let data = tempfile::tempdir().unwrap();
-        let app = test_app(data.path());
+        let (app, _) = test_app_with_data(data.path());
         let (s, b) = send(&app, "GET", "/api/scenes", vec![]).await;
         assert_eq!(s, StatusCode::OK);
         let names: Vec<String> = json(&b)
@@ -445,7 +419,7 @@ mod tests {
     #[tokio::test]
     async fn ecvd_clouds_come_as_json_or_ply_and_uploads_are_registered() {
         let data = tempfile::tempdir().unwrap();
-        let app = test_app(data.path());
+        let (app, _) = test_app_with_data(data.path());
         let (s, b) = send(
             &app,
             "GET",

@@ -15,6 +15,7 @@ mod pose_estimation;
 mod pose_evaluation;
 mod representation;
 mod shape_edges;
+mod target_pose;
 #[cfg(test)]
 mod test_scenes;
 
@@ -31,3 +32,4 @@ pub use pose_evaluation::{
     POSITION_TOLERANCE, PoseEvaluation, ROTATION_TOLERANCE, evaluate_pose_estimation,
 };
 pub use representation::SceneRepresentation;
+pub use target_pose::{TargetLocation, locate_target};
