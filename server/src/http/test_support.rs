@@ -44,7 +44,11 @@ pub fn request(method: &str, uri: &str, body: impl Into<Body>) -> Request<Body> 
 
 /// Sends `req` and returns the status and the raw body.
 pub async fn call_raw(app: &Router, req: Request<Body>) -> (StatusCode, Vec<u8>) {
-    let res = app.clone().oneshot(req).await.expect("the router is infallible");
+    let res = app
+        .clone()
+        .oneshot(req)
+        .await
+        .expect("the router is infallible");
     let status = res.status();
     let bytes = axum::body::to_bytes(res.into_body(), usize::MAX)
         .await
