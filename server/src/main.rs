@@ -68,6 +68,9 @@ enum DemonstrationCommand {
         #[arg(long)]
         out: PathBuf,
     },
+    /// Measure demonstrated grasps in the simulator: hand-chosen sites perturbed as a
+    /// demonstrator would, each run over several seeds; writes the scene's grasps CSV.
+    Grasps(grasplab::session::task_command::DemonstratedGraspsArgs),
 }
 
 #[derive(Debug, Subcommand)]
@@ -76,6 +79,8 @@ enum Bench {
     Bandits(grasplab::bandit::command::BanditBenchArgs),
     /// Simulated trials of a scene's demonstrated grasps: simulated against wall time.
     Sim(grasplab::session::command::SimBenchArgs),
+    /// A scene's reward landscape: uniform random grasps, the best re-run over seeds.
+    Landscape(grasplab::session::task_command::LandscapeArgs),
 }
 
 fn main() -> anyhow::Result<()> {
@@ -108,6 +113,21 @@ fn main() -> anyhow::Result<()> {
             let csv = grasplab::motion::generator::reach_to_grasp_csv();
             std::fs::write(&out, csv).with_context(|| format!("writing {}", out.display()))?;
             println!("{}", out.display());
+            Ok(())
+        }
+        Command::Demonstrations {
+            command: DemonstrationCommand::Grasps(args),
+        } => {
+            print!(
+                "{}",
+                grasplab::session::task_command::demonstrated_grasps(&args)?
+            );
+            Ok(())
+        }
+        Command::Bench {
+            which: Bench::Landscape(args),
+        } => {
+            print!("{}", grasplab::session::task_command::landscape(&args)?);
             Ok(())
         }
         Command::Bench {

@@ -57,7 +57,9 @@ pub struct GraspArgs {
     pub data_dir: Option<PathBuf>,
 }
 
-fn load_scene(
+/// Loads scene `name` from the shipped scenes (`scenes_dir`, default the repository's) or the
+/// uploads of `data_dir`.
+pub(crate) fn load_scene(
     name: &str,
     scenes_dir: &Option<PathBuf>,
     data_dir: &Option<PathBuf>,

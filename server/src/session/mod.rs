@@ -4,5 +4,10 @@
 
 mod attempt;
 pub mod command;
+pub mod demonstrated_grasps;
+pub mod landscape;
+pub mod landscape_figures;
+pub mod task_command;
+pub mod trial_batch;
 
 pub use attempt::{AttemptError, PlannedGrasp, load_scene_skill, plan_attempt};
