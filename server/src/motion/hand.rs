@@ -29,6 +29,23 @@ pub trait HandKinematics: Send + Sync {
     /// The range `(open, closed)` of the proximal angle in radians.
     fn proximal_limits(&self) -> (f64, f64);
 
+    /// The joints along the finger in the finger frame for proximal angle `proximal` (rad), from
+    /// the proximal joint to the tip: the finger's links are the segments between them (default:
+    /// one link from the origin to the tip).
+    fn finger_polyline(&self, proximal: f64) -> Vec<Point3<f64>> {
+        vec![Point3::origin(), self.tip_in_finger(proximal)]
+    }
+
+    /// Half the finger's thickness in its X–Y (closing) plane, m (default `0`: a line).
+    fn finger_half_thickness(&self) -> f64 {
+        0.0
+    }
+
+    /// Half the finger's width along its flexion axis z, m (default `0`).
+    fn finger_half_width(&self) -> f64 {
+        0.0
+    }
+
     /// The proximal angle at which the finger tip first touches the line
     /// `y = p_y + tan(φ) x` of the finger's X–Y plane, closing from the open limit; the open limit
     /// if the line is already behind the open tip, the closed limit if the tip never reaches it.
@@ -98,6 +115,10 @@ pub struct BarrettHand {
     pub distal_ratio: f64,
     /// Largest proximal angle (default `140° = 2.443 rad`).
     pub proximal_max: f64,
+    /// Thickness of a finger link in its closing plane (default `0.018 m`, the proximal link's).
+    pub finger_thickness: f64,
+    /// Width of a finger link along its flexion axis (default `0.024 m`, the proximal link's).
+    pub finger_width: f64,
 }
 
 impl Default for BarrettHand {
@@ -110,6 +131,8 @@ impl Default for BarrettHand {
             distal_offset: 42f64.to_radians(),
             distal_ratio: 1.0 / 3.0,
             proximal_max: 140f64.to_radians(),
+            finger_thickness: 0.018,
+            finger_width: 0.024,
         }
     }
 }
@@ -118,6 +141,21 @@ impl BarrettHand {
     /// The coupled distal angle (rad, relative to the proximal link) for a proximal angle.
     pub fn distal_from_proximal(&self, proximal: f64) -> f64 {
         self.distal_offset + self.distal_ratio * proximal
+    }
+
+    /// The proximal joint, the distal joint and the tip in the finger frame for proximal angle
+    /// `proximal` (rad).
+    fn joints_in_finger(&self, proximal: f64) -> [Point3<f64>; 3] {
+        // Link directions are measured from the open (flat) direction, −y of the finger frame.
+        let link = proximal - FRAC_PI_2;
+        let total = link + self.distal_from_proximal(proximal);
+        let distal = Point3::new(
+            self.proximal_length * link.cos(),
+            self.proximal_length * link.sin(),
+            0.0,
+        );
+        let tip = distal + Vector3::new(total.cos(), total.sin(), 0.0) * self.distal_length;
+        [Point3::origin(), distal, tip]
     }
 }
 
@@ -154,18 +192,24 @@ impl HandKinematics for BarrettHand {
     }
 
     fn tip_in_finger(&self, proximal: f64) -> Point3<f64> {
-        // Link directions are measured from the open (flat) direction, −y of the finger frame.
-        let link = proximal - FRAC_PI_2;
-        let total = link + self.distal_from_proximal(proximal);
-        Point3::new(
-            self.proximal_length * link.cos() + self.distal_length * total.cos(),
-            self.proximal_length * link.sin() + self.distal_length * total.sin(),
-            0.0,
-        )
+        let [_, _, tip] = self.joints_in_finger(proximal);
+        tip
     }
 
     fn proximal_limits(&self) -> (f64, f64) {
         (0.0, self.proximal_max)
+    }
+
+    fn finger_polyline(&self, proximal: f64) -> Vec<Point3<f64>> {
+        self.joints_in_finger(proximal).to_vec()
+    }
+
+    fn finger_half_thickness(&self) -> f64 {
+        0.5 * self.finger_thickness
+    }
+
+    fn finger_half_width(&self) -> f64 {
+        0.5 * self.finger_width
     }
 }
 

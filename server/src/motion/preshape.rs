@@ -1,5 +1,16 @@
 //! Finger preshaping (Sec. 3.1): a contact plane per finger from nearby ECVDs, turned into a goal
-//! angle of the finger through the hand's kinematics.
+//! angle of the finger through the hand's kinematics, and never closed so far that the finger
+//! would meet an edge on the way in.
+//!
+//! The paper places the fingertip on the contact line `y = p̃_y + tan(φ) x`; its finger "always
+//! opened sufficiently to accept the object without colliding with it". Two things stand between
+//! the formula and that promise here. The tip is a point while the finger has a thickness, so the
+//! line is moved out by half the finger's thickness plus a clearance before the angle is solved.
+//! And the line averages every weighted edge, the object's far side and top included, so it can
+//! lie inside the near face; a finger closed to it meets the object's rim while the hand comes
+//! down. So the goal is also limited to the most closed angle at which the finger, carried along
+//! its approach (the finger frame's x, the palm normal), passes every edge in its plane with the
+//! clearance to spare.
 
 use nalgebra::Isometry3;
 
@@ -19,6 +30,11 @@ pub struct PreshapeParams {
     pub min_total_weight: f64,
     /// Largest |φ| of a plane, so that tan φ stays finite (default `1.3 rad`).
     pub max_slope: f64,
+    /// Gap left between the finger's surface and the contact line or an edge it passes, m
+    /// (default `0.006`, a few pose-estimation errors).
+    pub clearance: f64,
+    /// Angle step of the sweep for the most closed clear angle, rad (default `0.02`).
+    pub sweep_step: f64,
 }
 
 impl Default for PreshapeParams {
@@ -29,6 +45,8 @@ impl Default for PreshapeParams {
             sigma_z: 0.03,
             min_total_weight: 1e-6,
             max_slope: 1.3,
+            clearance: 0.006,
+            sweep_step: 0.02,
         }
     }
 }
@@ -90,7 +108,7 @@ pub fn contact_line<'a>(
 
 /// The preshape goal of every finger (proximal angles, rad) for the hand at `world_from_hand` with
 /// spread `spread`, from ECVDs in the world frame; a finger with no nearby ECVD keeps its
-/// `fallback` angle.
+/// `fallback` angle. Every goal is at most the finger's [`clear_angle`].
 pub fn preshape_angles(
     hand: &dyn HandKinematics,
     spread: f64,
@@ -99,6 +117,7 @@ pub fn preshape_angles(
     fallback: &[f64],
     params: &PreshapeParams,
 ) -> Vec<f64> {
+    let offset = hand.finger_half_thickness() + params.clearance;
     (0..hand.finger_count())
         .map(|finger| {
             let finger_from_world =
@@ -107,15 +126,90 @@ pub fn preshape_angles(
                 .iter()
                 .map(|e| e.transformed(&finger_from_world))
                 .collect();
-            match contact_line(&in_finger, params) {
-                Some(line) => hand.proximal_touching_line(line.p_y, line.phi),
+            let goal = match contact_line(&in_finger, params) {
+                // The object lies on the line's +y side (where the finger closes to): the tip's
+                // centre stays `offset` short of it, measured across the line.
+                Some(line) => {
+                    hand.proximal_touching_line(line.p_y - offset / line.phi.cos(), line.phi)
+                }
                 None => fallback
                     .get(finger)
                     .copied()
                     .unwrap_or(hand.proximal_limits().0),
-            }
+            };
+            goal.min(clear_angle(hand, &in_finger, params))
         })
         .collect()
+}
+
+/// The most closed proximal angle (rad) at which the finger, moved along its frame's x axis
+/// (the approach) onto its goal, passes every ECVD in its plane (finger frame) with the
+/// clearance: no point of the finger within half its thickness plus the clearance of the path an
+/// edge sweeps relative to the finger, from deep in front of the palm up to where it ends. The
+/// open limit when even the open finger is in the way.
+pub fn clear_angle(
+    hand: &dyn HandKinematics,
+    ecvds_in_finger: &[Ecvd],
+    params: &PreshapeParams,
+) -> f64 {
+    let reach = hand.finger_half_thickness() + params.clearance;
+    let slab = hand.finger_half_width() + params.clearance;
+    // Only edges in front of the palm and within the finger's width can meet it.
+    let edges: Vec<(f64, f64)> = ecvds_in_finger
+        .iter()
+        .map(|e| e.position())
+        .filter(|v| v.x >= 0.0 && v.z.abs() <= slab)
+        .map(|v| (v.x, v.y))
+        .collect();
+    let (open, closed) = hand.proximal_limits();
+    let blocked = |theta: f64| finger_meets_an_edge(hand, theta, &edges, reach);
+    if blocked(open) {
+        return open;
+    }
+    let step = params.sweep_step.max(1e-4);
+    let mut clear = open;
+    while clear < closed {
+        let next = (clear + step).min(closed);
+        if blocked(next) {
+            // Refine between the last clear angle and the first blocked one.
+            let (mut a, mut b) = (clear, next);
+            for _ in 0..20 {
+                let mid = 0.5 * (a + b);
+                if blocked(mid) { b = mid } else { a = mid }
+            }
+            return a;
+        }
+        clear = next;
+    }
+    closed
+}
+
+/// Whether the finger at proximal angle `theta` lies within `reach` of the path of an edge at
+/// finger-frame `(x, y)` moving towards the palm (decreasing x) from far in front of it: a point
+/// of the finger at most `reach` from the half-line `{(x + d, y) : d ≥ 0}`.
+fn finger_meets_an_edge(
+    hand: &dyn HandKinematics,
+    theta: f64,
+    edges: &[(f64, f64)],
+    reach: f64,
+) -> bool {
+    let joints = hand.finger_polyline(theta);
+    // Points along every link, a few millimetres apart.
+    let mut points = Vec::new();
+    for pair in joints.windows(2) {
+        let (a, b) = (pair[0], pair[1]);
+        let n = (((b - a).norm() / 0.004).ceil() as usize).max(1);
+        for k in 0..=n {
+            points.push(a + (b - a) * (k as f64 / n as f64));
+        }
+    }
+    edges.iter().any(|&(x, y)| {
+        points.iter().any(|p| {
+            let along = (x - p.x).max(0.0);
+            let across = p.y - y;
+            along * along + across * across < reach * reach
+        })
+    })
 }
 
 #[cfg(test)]

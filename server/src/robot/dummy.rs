@@ -8,7 +8,7 @@ use nalgebra::Isometry3;
 
 use super::interface::{GraspAttempt, Robot, RobotError, RobotKind, SceneObservation};
 use super::reward::LiftMeasurement;
-use super::trial::{Phase, PhaseSpan, Tracking, TrialOutcome, TrialSample};
+use super::trial::{Phase, PhaseSpan, ReachTouch, Tracking, TrialOutcome, TrialSample};
 use crate::perception::object_model;
 use crate::scene::{DemonstratedGrasp, Scene, SceneInstance};
 
@@ -132,12 +132,14 @@ impl Robot for DummyRobot {
             abort: None,
             stalled: vec![reward > 0.0; 3],
             clutter_contacts: Vec::new(),
+            reach_touch: ReachTouch::default(),
             reverse_check: None,
             tracking: Tracking::default(),
             phases: vec![PhaseSpan {
                 phase: Phase::Reach,
                 start: plan.times[0],
                 end: *t_end,
+                wall_time: 0.0,
             }],
             link_names: Vec::new(),
             sample_period: plan.times.get(1).map_or(0.0, |t1| t1 - plan.times[0]),

@@ -15,15 +15,15 @@ pub struct IkParams {
     pub damping: f64,
     /// Most iterations per solve (default: `300`).
     pub max_iterations: usize,
-    /// The tool position counts as reached within this distance (default: `0.0001 m`).
+    /// The hand position counts as reached within this distance (default: `0.0001 m`).
     pub position_tolerance: f64,
-    /// The tool orientation counts as reached within this rotation angle (default: `0.001 rad`).
+    /// The hand orientation counts as reached within this rotation angle (default: `0.001 rad`).
     pub orientation_tolerance: f64,
     /// Largest change of any joint in one iteration; a larger step is scaled down as a whole
     /// (default: `0.2 rad`).
     pub max_joint_step: f64,
     /// Preferred joint positions for the redundant degree of freedom (rad, one per joint), pursued
-    /// in the null space of the tool pose task, so the pose is unaffected (default: `None`).
+    /// in the null space of the hand pose task, so the pose is unaffected (default: `None`).
     pub posture: Option<Vec<f64>>,
     /// Fraction of the posture error removed per iteration, in the null space (default: `0.3`).
     pub posture_gain: f64,
@@ -56,9 +56,9 @@ impl Default for IkParams {
 pub struct IkSolution {
     /// Joint positions (rad), within the limits.
     pub q: Vec<f64>,
-    /// Distance of the tool from the target (m).
+    /// Distance of the hand from the target (m).
     pub position_error: f64,
-    /// Rotation angle between the tool and the target orientation (rad).
+    /// Rotation angle between the hand and the target orientation (rad).
     pub orientation_error: f64,
     /// Iterations used.
     pub iterations: usize,
@@ -111,7 +111,7 @@ pub enum IkError {
     },
 }
 
-/// A comfortable elbow-up PA-10 configuration (rad, j1..j7): the palm points down (tool z = −base z)
+/// A comfortable elbow-up PA-10 configuration (rad, j1..j7): the palm points down (hand z = −base z)
 /// at about (0, 0.35, 0.40) m in the base frame, i.e. 0.35 m in front of the base, towards the
 /// table (+y), and 0.40 m above the base, with the wrist far from its limits.
 pub fn home_posture() -> Vec<f64> {
@@ -122,11 +122,11 @@ pub fn home_posture() -> Vec<f64> {
 // Found with `solve` for the palm-down target (0, 0.35, 0.40) m; j2 + j4 + j6 = −π.
 const HOME_POSTURE: [f64; 7] = [0.0, 0.2847, 0.0, -2.1641, 0.0, -1.2621, 0.0];
 
-/// Pose error of the tool at `base_from_tool` towards `base_from_target` in base coordinates:
+/// Pose error of the hand at `base_from_hand` towards `base_from_target` in base coordinates:
 /// position difference (m) and rotation vector (rad), matching the Jacobian's rows.
-fn pose_error(base_from_tool: &Isometry3<f64>, base_from_target: &Isometry3<f64>) -> Vector6<f64> {
-    let linear = base_from_target.translation.vector - base_from_tool.translation.vector;
-    let angular = (base_from_target.rotation * base_from_tool.rotation.inverse()).scaled_axis();
+fn pose_error(base_from_hand: &Isometry3<f64>, base_from_target: &Isometry3<f64>) -> Vector6<f64> {
+    let linear = base_from_target.translation.vector - base_from_hand.translation.vector;
+    let angular = (base_from_target.rotation * base_from_hand.rotation.inverse()).scaled_axis();
     Vector6::new(
         linear.x, linear.y, linear.z, angular.x, angular.y, angular.z,
     )
@@ -212,14 +212,14 @@ fn step(
     }
 }
 
-/// Joint positions (rad) that put the tool at `base_from_tool_target` (the palm frame in the base
+/// Joint positions (rad) that put the hand at `base_from_hand_target` (the palm frame in the base
 /// frame), starting from `q_seed` (rad; clamped into the limits first). Damped least squares on
 /// the pose error, joints clamped into their limits after every step (and a joint at a limit is
 /// left out of the step that would push it further), plus, with [`IkParams::posture`], a
 /// null-space pull towards the posture for the redundant degree of freedom.
 pub fn solve(
     chain: &ArmChain,
-    base_from_tool_target: &Isometry3<f64>,
+    base_from_hand_target: &Isometry3<f64>,
     q_seed: &[f64],
     params: &IkParams,
 ) -> Result<IkSolution, IkError> {
@@ -239,7 +239,7 @@ pub fn solve(
     // Best iterate so far by the larger of the two errors relative to their tolerances.
     let mut best: Option<(f64, IkSolution)> = None;
     for iteration in 0..=params.max_iterations {
-        let error = pose_error(&chain.base_from_tool(&q), base_from_tool_target);
+        let error = pose_error(&chain.base_from_hand(&q), base_from_hand_target);
         let position_error = error.fixed_rows::<3>(0).norm();
         let orientation_error = error.fixed_rows::<3>(3).norm();
         let solution = IkSolution {
@@ -283,7 +283,7 @@ pub fn solve(
     })
 }
 
-/// Joint targets (rad, one vector per sample) that follow `base_from_tool_path` (palm frames in
+/// Joint targets (rad, one vector per sample) that follow `base_from_hand_path` (palm frames in
 /// the base frame, e.g. a planned hand path sampled at 100 Hz), each sample solved from the
 /// previous one's solution (the first from `q_start`), so the trajectory is continuous.
 ///
@@ -292,13 +292,13 @@ pub fn solve(
 /// between `q_start` and the first sample).
 pub fn track(
     chain: &ArmChain,
-    base_from_tool_path: &[Isometry3<f64>],
+    base_from_hand_path: &[Isometry3<f64>],
     q_start: &[f64],
     params: &IkParams,
 ) -> Result<Vec<Vec<f64>>, IkError> {
-    let mut trajectory: Vec<Vec<f64>> = Vec::with_capacity(base_from_tool_path.len());
+    let mut trajectory: Vec<Vec<f64>> = Vec::with_capacity(base_from_hand_path.len());
     let mut q = q_start.to_vec();
-    for (index, target) in base_from_tool_path.iter().enumerate() {
+    for (index, target) in base_from_hand_path.iter().enumerate() {
         let solution = solve(chain, target, &q, params).map_err(|e| IkError::Sample {
             index,
             source: Box::new(e),
@@ -332,7 +332,7 @@ mod tests {
     use rand::{Rng, SeedableRng};
     use rand_chacha::ChaCha8Rng;
 
-    /// Palm down: tool z along −base z (tool x along base x).
+    /// Palm down: hand z along −base z (hand x along base x).
     fn palm_down_at(x: f64, y: f64, z: f64) -> Isometry3<f64> {
         Isometry3::from_parts(
             Translation3::new(x, y, z),
@@ -341,7 +341,7 @@ mod tests {
     }
 
     fn assert_reached(chain: &ArmChain, q: &[f64], target: &Isometry3<f64>, params: &IkParams) {
-        let error = pose_error(&chain.base_from_tool(q), target);
+        let error = pose_error(&chain.base_from_hand(q), target);
         assert!(
             error.fixed_rows::<3>(0).norm() <= params.position_tolerance * 1.0001,
             "{error}"
@@ -358,14 +358,14 @@ mod tests {
         let chain = pa10();
         let home = home_posture();
         assert!(chain.within_limits(&home));
-        let base_from_tool = chain.base_from_tool(&home);
-        let p = base_from_tool.translation.vector;
+        let base_from_hand = chain.base_from_hand(&home);
+        let p = base_from_hand.translation.vector;
         assert!(p.x.abs() < 0.02 && (0.33..=0.37).contains(&p.y), "{p}");
         assert!((0.35..=0.45).contains(&p.z), "{p}");
-        let tool_z = base_from_tool.rotation * Vector3::z();
+        let hand_z = base_from_hand.rotation * Vector3::z();
         assert!(
-            tool_z.dot(&-Vector3::z()) > 2f64.to_radians().cos(),
-            "{tool_z}"
+            hand_z.dot(&-Vector3::z()) > 2f64.to_radians().cos(),
+            "{hand_z}"
         );
         // Elbow up: the elbow (j4) lies above the line from the shoulder (j2) to the wrist (j6).
         let frames = chain.base_from_joint_frames(&home);
@@ -389,7 +389,7 @@ mod tests {
             let mut rng = ChaCha8Rng::seed_from_u64(seed);
             let q = random_q(&chain, &mut rng, 0.9);
             let seed_q: Vec<f64> = q.iter().map(|q| q + rng.random_range(-0.2..0.2)).collect();
-            let target = chain.base_from_tool(&q);
+            let target = chain.base_from_hand(&q);
             let params = IkParams::default();
             let solution = solve(&chain, &target, &seed_q, &params);
             prop_assert!(solution.is_ok(), "{solution:?}");
@@ -404,7 +404,7 @@ mod tests {
             let home = home_posture();
             let near_home: Vec<f64> = home.iter().map(|h| h + rng.random_range(-0.6..0.6)).collect();
             let q = chain.clamp(&near_home);
-            let target = chain.base_from_tool(&q);
+            let target = chain.base_from_hand(&q);
             let params = IkParams::default();
             let solution = solve(&chain, &target, &home, &params);
             prop_assert!(solution.is_ok(), "{solution:?}");
@@ -471,10 +471,10 @@ mod tests {
     }
 
     #[test]
-    fn posture_pulls_the_redundant_joints_without_moving_the_tool() {
+    fn posture_pulls_the_redundant_joints_without_moving_the_hand() {
         let chain = pa10();
         let home = home_posture();
-        let target = chain.base_from_tool(&home);
+        let target = chain.base_from_hand(&home);
         let mut posture = home.clone();
         posture[2] += 0.5;
         let params = IkParams {

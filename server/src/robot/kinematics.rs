@@ -56,20 +56,20 @@ impl ArmJoint {
     }
 }
 
-/// A serial chain of revolute joints from the base frame (the URDF root link) to the tool frame
+/// A serial chain of revolute joints from the base frame (the URDF root link) to the hand frame
 /// (the palm).
 #[derive(Debug, Clone, PartialEq)]
 pub struct ArmChain {
     joints: Vec<ArmJoint>,
-    last_from_tool: Isometry3<f64>,
+    last_from_hand: Isometry3<f64>,
 }
 
 impl ArmChain {
-    /// A chain of `joints`, base first, with the tool fixed at `last_from_tool` in the last joint's frame.
-    pub fn new(joints: Vec<ArmJoint>, last_from_tool: Isometry3<f64>) -> ArmChain {
+    /// A chain of `joints`, base first, with the hand frame fixed at `last_from_hand` in the last joint's frame.
+    pub fn new(joints: Vec<ArmJoint>, last_from_hand: Isometry3<f64>) -> ArmChain {
         ArmChain {
             joints,
-            last_from_tool,
+            last_from_hand,
         }
     }
 
@@ -93,9 +93,9 @@ impl ArmChain {
         self.joints.iter().map(|j| j.limit).collect()
     }
 
-    /// The tool (palm) frame in the last joint's frame (the fixed palm mount).
-    pub fn last_from_tool(&self) -> &Isometry3<f64> {
-        &self.last_from_tool
+    /// The hand (palm) frame in the last joint's frame (the fixed palm mount).
+    pub fn last_from_hand(&self) -> &Isometry3<f64> {
+        &self.last_from_hand
     }
 
     /// `q` (rad) with every joint clamped into its limits.
@@ -112,10 +112,10 @@ impl ArmChain {
         q.len() == self.dof() && self.joints.iter().zip(q).all(|(j, &q)| j.limit.contains(q))
     }
 
-    /// The tool (palm) frame in the base frame at joint positions `q` (rad).
+    /// The hand (palm) frame in the base frame at joint positions `q` (rad).
     ///
     /// Panics if `q.len() != self.dof()` (a bug in the caller).
-    pub fn base_from_tool(&self, q: &[f64]) -> Isometry3<f64> {
+    pub fn base_from_hand(&self, q: &[f64]) -> Isometry3<f64> {
         self.assert_len(q);
         let base_from_last = self
             .joints
@@ -124,11 +124,11 @@ impl ArmChain {
             .fold(Isometry3::identity(), |acc, (j, &q)| {
                 acc * j.parent_from_moved_joint(q)
             });
-        base_from_last * self.last_from_tool
+        base_from_last * self.last_from_hand
     }
 
     /// Every joint's (= its child link's) frame in the base frame at `q` (rad), base first; for
-    /// drawing. The tool frame is [`ArmChain::base_from_tool`].
+    /// drawing. The hand frame is [`ArmChain::base_from_hand`].
     pub fn base_from_joint_frames(&self, q: &[f64]) -> Vec<Isometry3<f64>> {
         self.assert_len(q);
         let mut base_from_joint = Isometry3::identity();
@@ -142,20 +142,20 @@ impl ArmChain {
             .collect()
     }
 
-    /// The geometric Jacobian at the tool origin in the base frame: column i maps joint i's speed
-    /// (rad/s) to the tool's linear velocity (m/s, rows 0..3) and angular velocity (rad/s,
+    /// The geometric Jacobian at the hand origin in the base frame: column i maps joint i's speed
+    /// (rad/s) to the hand's linear velocity (m/s, rows 0..3) and angular velocity (rad/s,
     /// rows 3..6), both in base coordinates.
     pub fn jacobian(&self, q: &[f64]) -> Matrix6xX<f64> {
         let frames = self.base_from_joint_frames(q);
-        let tool_in_base = match frames.last() {
-            Some(last) => (last * self.last_from_tool).translation.vector,
-            None => self.last_from_tool.translation.vector,
+        let hand_in_base = match frames.last() {
+            Some(last) => (last * self.last_from_hand).translation.vector,
+            None => self.last_from_hand.translation.vector,
         };
         let mut jacobian = Matrix6xX::zeros(self.dof());
         for (i, (frame, joint)) in frames.iter().zip(&self.joints).enumerate() {
             let axis_in_base = frame.rotation * joint.axis.into_inner();
             let joint_in_base = frame.transform_point(&Point3::origin()).coords;
-            let linear = axis_in_base.cross(&(tool_in_base - joint_in_base));
+            let linear = axis_in_base.cross(&(hand_in_base - joint_in_base));
             jacobian.fixed_view_mut::<3, 1>(0, i).copy_from(&linear);
             jacobian
                 .fixed_view_mut::<3, 1>(3, i)
@@ -212,15 +212,15 @@ pub(crate) mod tests {
     #[test]
     fn zero_pose_puts_the_palm_straight_above_the_base_at_the_summed_height() {
         let chain = pa10();
-        let base_from_tool = chain.base_from_tool(&[0.0; 7]);
+        let base_from_hand = chain.base_from_hand(&[0.0; 7]);
         let height = 0.2 + 0.115 + 0.28 + 0.17 + 0.25 + 0.25 + 0.08 + 0.115;
         let expected = Vector3::new(-0.0025, 0.0, height);
         assert!(
-            (base_from_tool.translation.vector - expected).norm() < 1e-9,
+            (base_from_hand.translation.vector - expected).norm() < 1e-9,
             "{}",
-            base_from_tool.translation.vector
+            base_from_hand.translation.vector
         );
-        assert!(base_from_tool.rotation.angle() < 1e-9);
+        assert!(base_from_hand.rotation.angle() < 1e-9);
     }
 
     #[test]
@@ -229,8 +229,8 @@ pub(crate) mod tests {
         let q = [0.3, -0.4, 0.5, 1.0, -0.7, 0.9, 0.2];
         let frames = chain.base_from_joint_frames(&q);
         assert_eq!(frames.len(), 7);
-        let tool = frames[6] * chain.last_from_tool();
-        assert!((tool.to_homogeneous() - chain.base_from_tool(&q).to_homogeneous()).norm() < 1e-12);
+        let hand = frames[6] * chain.last_from_hand();
+        assert!((hand.to_homogeneous() - chain.base_from_hand(&q).to_homogeneous()).norm() < 1e-12);
         // The first joint sits 0.2 m above the base whatever q is.
         assert!((frames[0].translation.vector - Vector3::new(0.0, 0.0, 0.2)).norm() < 1e-12);
     }
@@ -249,7 +249,7 @@ pub(crate) mod tests {
                 let mut minus = q.clone();
                 plus[i] += h;
                 minus[i] -= h;
-                let (tp, tm) = (chain.base_from_tool(&plus), chain.base_from_tool(&minus));
+                let (tp, tm) = (chain.base_from_hand(&plus), chain.base_from_hand(&minus));
                 let linear = (tp.translation.vector - tm.translation.vector) / (2.0 * h);
                 // Angular velocity from the rotation between the two poses, in base coordinates.
                 let angular = (tp.rotation * tm.rotation.inverse()).scaled_axis() / (2.0 * h);

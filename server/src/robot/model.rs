@@ -8,9 +8,9 @@ use nalgebra::{Isometry3, Unit, Vector3};
 use crate::robot::kinematics::{ArmChain, ArmJoint};
 use crate::scene::isometry_from_rpy;
 
-/// The link whose frame is the tool frame: the palm centre, z along the palm normal
+/// The link whose frame is the hand frame: the palm centre, z along the palm normal
 /// (`grasplab::motion::hand`'s hand frame).
-pub const TOOL_LINK: &str = "palm";
+pub const HAND_LINK: &str = "palm";
 
 /// Number of fingers of the Barrett hand.
 pub const FINGER_COUNT: usize = 3;
@@ -105,10 +105,10 @@ pub enum RobotModelError {
         /// The parser's message.
         message: String,
     },
-    /// No chain of joints leads from a root link to the tool link.
+    /// No chain of joints leads from a root link to the hand link.
     #[error("no chain of joints from the root link to link `{link}`")]
     NoChainTo {
-        /// The tool link.
+        /// The hand link.
         link: String,
     },
     /// A joint on the arm chain is neither revolute nor fixed.
@@ -153,7 +153,7 @@ pub enum RobotModelError {
     },
 }
 
-/// A robot read from URDF: the arm chain to the palm (the tool) and the hand joints.
+/// A robot read from URDF: the arm chain to the palm (the hand frame) and the hand joints.
 #[derive(Debug, Clone)]
 pub struct RobotModel {
     urdf: urdf_rs::Robot,
@@ -234,12 +234,12 @@ fn checked_limit(joint: &urdf_rs::Joint) -> Result<JointLimit, RobotModelError> 
     })
 }
 
-/// The joints from the root link down to [`TOOL_LINK`], root first.
-fn joints_to_tool(robot: &urdf_rs::Robot) -> Result<Vec<&urdf_rs::Joint>, RobotModelError> {
+/// The joints from the root link down to [`HAND_LINK`], root first.
+fn joints_to_hand(robot: &urdf_rs::Robot) -> Result<Vec<&urdf_rs::Joint>, RobotModelError> {
     let no_chain = || RobotModelError::NoChainTo {
-        link: TOOL_LINK.to_owned(),
+        link: HAND_LINK.to_owned(),
     };
-    if !robot.links.iter().any(|l| l.name == TOOL_LINK) {
+    if !robot.links.iter().any(|l| l.name == HAND_LINK) {
         return Err(no_chain());
     }
     let by_child: HashMap<&str, &urdf_rs::Joint> = robot
@@ -248,7 +248,7 @@ fn joints_to_tool(robot: &urdf_rs::Robot) -> Result<Vec<&urdf_rs::Joint>, RobotM
         .map(|j| (j.child.link.as_str(), j))
         .collect();
     let mut chain = Vec::new();
-    let mut link = TOOL_LINK;
+    let mut link = HAND_LINK;
     while let Some(joint) = by_child.get(link) {
         // A tree has at most one joint per link; more steps than joints means a cycle.
         if chain.len() > robot.joints.len() {
@@ -268,7 +268,7 @@ fn arm_chain(robot: &urdf_rs::Robot) -> Result<ArmChain, RobotModelError> {
     let mut joints = Vec::new();
     // Fixed joints since the last movable joint, folded into the next transform.
     let mut pending = Isometry3::identity();
-    for joint in joints_to_tool(robot)? {
+    for joint in joints_to_hand(robot)? {
         match joint.joint_type {
             urdf_rs::JointType::Fixed => pending *= origin(joint),
             urdf_rs::JointType::Revolute => {

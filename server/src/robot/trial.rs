@@ -44,6 +44,33 @@ pub struct PhaseSpan {
     pub start: f64,
     /// End, s since the trial began.
     pub end: f64,
+    /// Wall-clock time the backend spent simulating the phase, s.
+    pub wall_time: f64,
+}
+
+impl PhaseSpan {
+    /// How many times faster than real time the phase ran.
+    pub fn real_time_factor(&self) -> f64 {
+        if self.wall_time > 0.0 {
+            (self.end - self.start) / self.wall_time
+        } else {
+            f64::INFINITY
+        }
+    }
+}
+
+/// The hardest the hand pressed on the target during the reach, before the fingers closed: a
+/// preshape that lets the fingers arrive beside the object keeps it near zero (the paper: "the
+/// fingers always opened sufficiently to accept the object without colliding with it").
+#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+pub struct ReachTouch {
+    /// Largest normal contact impulse of one step between a hand link and the target, divided by
+    /// the step, N (0 when the hand did not touch the target).
+    pub peak_force: f64,
+    /// The hand link (URDF link name) that pressed hardest.
+    pub robot_link: Option<String>,
+    /// When it did, s.
+    pub time: Option<f64>,
 }
 
 /// A touch of the robot on a clutter object during the reach, aggregated over the steps it lasted.
@@ -145,6 +172,8 @@ pub struct TrialOutcome {
     pub stalled: Vec<bool>,
     /// Robot contacts with clutter during the reach.
     pub clutter_contacts: Vec<ClutterContact>,
+    /// The hand's hardest press on the target during the reach.
+    pub reach_touch: ReachTouch,
     /// The reverse check, when the attempt carried the plan to check.
     pub reverse_check: Option<ReverseCheck>,
     /// Reach tracking accuracy.

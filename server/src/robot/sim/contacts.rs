@@ -1,16 +1,19 @@
-//! Robot–clutter contacts read from the narrow phase after every step, aggregated per
-//! (robot link, clutter object) pair.
+//! Robot contacts during the reach read from the narrow phase after every step: touches of
+//! clutter aggregated per (robot link, clutter object) pair, and the hand's hardest press on the
+//! target.
 
 use std::collections::BTreeMap;
 
 use super::convert::to_point;
 use super::world::{Owner, SimWorld};
-use crate::robot::trial::ClutterContact;
+use crate::robot::trial::{ClutterContact, ReachTouch};
 
-/// Accumulates contacts between the robot and every object but the target.
+/// Accumulates contacts between the robot and every object but the target, and the peak force
+/// between the hand and the target.
 #[derive(Debug, Default)]
 pub struct ContactLog {
     pairs: BTreeMap<(usize, usize), ClutterContact>,
+    target: ReachTouch,
 }
 
 impl ContactLog {
@@ -29,11 +32,18 @@ impl ContactLog {
                 (Owner::Robot(l), Owner::Object(o)) | (Owner::Object(o), Owner::Robot(l)) => (l, o),
                 _ => continue,
             };
-            if object == world.target {
-                continue;
-            }
             let impulse = pair.total_impulse_magnitude() as f64;
             if impulse <= 0.0 {
+                continue;
+            }
+            if object == world.target {
+                if impulse / dt > self.target.peak_force {
+                    self.target = ReachTouch {
+                        peak_force: impulse / dt,
+                        robot_link: Some(world.robot.link_names()[link].clone()),
+                        time: Some(world.time),
+                    };
+                }
                 continue;
             }
             let point = pair
@@ -63,10 +73,10 @@ impl ContactLog {
         }
     }
 
-    /// The contacts, ordered by first touch.
-    pub fn into_contacts(self) -> Vec<ClutterContact> {
+    /// The clutter contacts, ordered by first touch, and the hardest press on the target.
+    pub fn finish(self) -> (Vec<ClutterContact>, ReachTouch) {
         let mut contacts: Vec<_> = self.pairs.into_values().collect();
         contacts.sort_by(|a, b| a.first_time.total_cmp(&b.first_time));
-        contacts
+        (contacts, self.target)
     }
 }

@@ -14,7 +14,6 @@ use std::sync::Mutex;
 use nalgebra::Isometry3;
 
 pub use params::SimParams;
-pub use trial_runner::{REACH_ORIENTATION_TOLERANCE, REACH_POSITION_TOLERANCE};
 
 use super::ik::home_posture;
 use super::interface::{GraspAttempt, Robot, RobotError, RobotKind, SceneObservation};
@@ -97,7 +96,7 @@ impl Robot for SimRobot {
     }
 
     fn world_from_hand_rest(&self) -> Isometry3<f64> {
-        self.scene.world_from_robot_base() * self.model.arm().base_from_tool(&self.home)
+        self.scene.world_from_robot_base() * self.model.arm().base_from_hand(&self.home)
     }
 
     fn observe(&self) -> Result<SceneObservation, RobotError> {

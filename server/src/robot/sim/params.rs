@@ -1,4 +1,5 @@
-//! Settings of the simulated trial: physics step, finger drives, closing, lifting, holding.
+//! Settings of the simulated trial: physics step, finger drives, closing, lifting, holding, and
+//! the sample periods and tolerances the trial works with.
 
 use crate::robot::reward::RewardParams;
 
@@ -11,9 +12,14 @@ pub struct SimParams {
     pub solver_iterations: usize,
     /// Time the objects settle on the table before the reach, s (default `0.2`).
     pub settle_time: f64,
-    /// Arm servo stiffness per unit inertia, 1/s² (default `(2π · 20 Hz)² ≈ 15791`).
+    /// A planned hand pose counts as reachable when inverse kinematics gets this close, m
+    /// (default `0.005`); a farther sample aborts the trial as unreachable.
+    pub reach_position_tolerance: f64,
+    /// … and this close in orientation, rad (default `0.05`).
+    pub reach_orientation_tolerance: f64,
+    /// Arm servo stiffness per unit inertia, 1/s² (default `(2π · 150 Hz)² ≈ 8.9e5`).
     pub arm_stiffness: f64,
-    /// Arm servo damping per unit inertia, 1/s (default `2 · 2π · 20 Hz ≈ 251`, critical).
+    /// Arm servo damping per unit inertia, 1/s (default `2 · 2π · 150 Hz ≈ 1885`, critical).
     pub arm_damping: f64,
     /// Proximal finger drive stiffness, N m/rad (default `30`).
     pub finger_stiffness: f64,
@@ -34,6 +40,8 @@ pub struct SimParams {
     /// A finger counts as stalled once its target leads its angle by this much, rad
     /// (default `0.08`).
     pub stall_lag: f64,
+    /// A finger within this of its closed limit counts as closed on nothing, rad (default `0.02`).
+    pub closed_margin: f64,
     /// After stalling, the target is held this far beyond the stall angle so the motor keeps
     /// squeezing at its torque limit, rad (default `0.3`).
     pub squeeze: f64,
@@ -41,6 +49,9 @@ pub struct SimParams {
     /// worm gears do not backdrive: once a finger stalls, another finger pushing the object
     /// cannot open it, while it can still close further if the object slips.
     pub finger_holding_torque: f64,
+    /// A stopped finger pushed open by more than this from the most closed angle it reached is
+    /// held by its gear, rad (default `0.005`).
+    pub backdrive_tolerance: f64,
     /// Longest closing phase, s (default `2.5`).
     pub close_timeout: f64,
     /// Time after the last finger stalls before the lift starts, s (default `0.2`).
@@ -49,6 +60,9 @@ pub struct SimParams {
     pub lift_height: f64,
     /// Lift duration, s (default `1.0`).
     pub lift_duration: f64,
+    /// Period of the lift's joint-space path, solved by inverse kinematics and interpolated
+    /// between samples, s (default `0.01`, the plan's period).
+    pub lift_sample_period: f64,
     /// Hold duration, s (default `1.0`).
     pub hold_duration: f64,
     /// Period of the recorded trajectory samples, s (default `0.02`).
@@ -63,6 +77,8 @@ impl Default for SimParams {
             dt: 1.0 / 400.0,
             solver_iterations: 4,
             settle_time: 0.2,
+            reach_position_tolerance: 0.005,
+            reach_orientation_tolerance: 0.05,
             arm_stiffness: (2.0 * std::f64::consts::PI * 150.0).powi(2),
             arm_damping: 2.0 * 2.0 * std::f64::consts::PI * 150.0,
             finger_stiffness: 30.0,
@@ -73,12 +89,15 @@ impl Default for SimParams {
             hand_friction: 1.0,
             close_rate: 1.2,
             stall_lag: 0.08,
+            closed_margin: 0.02,
             squeeze: 0.3,
             finger_holding_torque: 8.0,
+            backdrive_tolerance: 0.005,
             close_timeout: 2.5,
             close_settle: 0.2,
             lift_height: 0.12,
             lift_duration: 1.0,
+            lift_sample_period: 0.01,
             hold_duration: 1.0,
             sample_period: 0.02,
             reward: RewardParams::default(),

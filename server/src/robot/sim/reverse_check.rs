@@ -7,7 +7,7 @@ use rapier3d::parry::bounding_volume::BoundingVolume;
 use rapier3d::parry::query::intersection_test;
 use rapier3d::prelude::*;
 
-use super::trial_runner::{TrialSetup, joint_path};
+use super::trial_runner::{ReachTolerance, TrialSetup, joint_path};
 use super::world::{Owner, SimWorld, WorldError};
 use crate::motion::Plan;
 use crate::robot::ik::IkParams;
@@ -28,14 +28,16 @@ pub fn reverse_check(
         setup.params,
     )?;
     let base_from_world = setup.scene.world_from_robot_base().inverse();
+    let tolerance = ReachTolerance::of(setup.params);
     let path = match joint_path(
         setup.model.arm(),
         &base_from_world,
         &unreactive.world_from_hand,
         setup.home,
         ik,
+        tolerance,
     ) {
-        Ok((path, _)) => path,
+        Ok(path) => path.q,
         Err(out) => {
             // Check the reachable part of the motion only.
             let reachable = &unreactive.world_from_hand[..out.sample];
@@ -45,8 +47,9 @@ pub fn reverse_check(
                 reachable,
                 setup.home,
                 ik,
+                tolerance,
             )
-            .map(|(p, _)| p)
+            .map(|p| p.q)
             .unwrap_or_default()
         }
     };

@@ -16,13 +16,10 @@ use crate::robot::interface::{GraspAttempt, RobotError};
 use crate::robot::kinematics::ArmChain;
 use crate::robot::model::RobotModel;
 use crate::robot::reward::{LiftMeasurement, reward};
-use crate::robot::trial::{Abort, Phase, PhaseSpan, Tracking, TrialOutcome, TrialSample};
+use crate::robot::trial::{
+    Abort, Phase, PhaseSpan, ReachTouch, Tracking, TrialOutcome, TrialSample,
+};
 use crate::scene::{Scene, SceneInstance};
-
-/// A planned sample counts as reachable when inverse kinematics gets this close (m).
-pub const REACH_POSITION_TOLERANCE: f64 = 0.005;
-/// … and this close in orientation (rad).
-pub const REACH_ORIENTATION_TOLERANCE: f64 = 0.05;
 
 /// Everything a trial runs on besides the attempt.
 #[derive(Clone, Copy)]
@@ -56,15 +53,44 @@ pub struct OutOfReach {
     pub position_error: f64,
 }
 
-/// Joint targets for a world-frame hand path, each solved from the previous, with the largest
-/// inverse-kinematics position residual (m).
+/// The arm's joint targets for a hand path.
+#[derive(Debug, Clone, PartialEq)]
+pub struct JointPath {
+    /// Joint angles j1..j7 per sample of the hand path, rad.
+    pub q: Vec<Vec<f64>>,
+    /// The largest inverse-kinematics position residual over the samples, m.
+    pub max_residual: f64,
+}
+
+/// Tolerances of [`joint_path`]: the largest position (m) and orientation (rad) residual a
+/// reachable sample may have.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ReachTolerance {
+    /// Largest position residual, m.
+    pub position: f64,
+    /// Largest orientation residual, rad.
+    pub orientation: f64,
+}
+
+impl ReachTolerance {
+    /// The tolerances `params` sets.
+    pub fn of(params: &SimParams) -> Self {
+        Self {
+            position: params.reach_position_tolerance,
+            orientation: params.reach_orientation_tolerance,
+        }
+    }
+}
+
+/// Joint targets for a world-frame hand path, each solved from the previous.
 pub fn joint_path(
     chain: &ArmChain,
     base_from_world: &Isometry3<f64>,
     world_from_hand: &[Isometry3<f64>],
     start: &[f64],
     ik: &IkParams,
-) -> Result<(Vec<Vec<f64>>, f64), OutOfReach> {
+    tolerance: ReachTolerance,
+) -> Result<JointPath, OutOfReach> {
     let mut q = start.to_vec();
     let mut path = Vec::with_capacity(world_from_hand.len());
     let mut max_residual: f64 = 0.0;
@@ -88,9 +114,7 @@ pub fn joint_path(
                 });
             }
         };
-        if position_error > REACH_POSITION_TOLERANCE
-            || orientation_error > REACH_ORIENTATION_TOLERANCE
-        {
+        if position_error > tolerance.position || orientation_error > tolerance.orientation {
             return Err(OutOfReach {
                 sample: index,
                 position_error,
@@ -100,7 +124,10 @@ pub fn joint_path(
         q = solution;
         path.push(q.clone());
     }
-    Ok((path, max_residual))
+    Ok(JointPath {
+        q: path,
+        max_residual,
+    })
 }
 
 /// Checks the attempt's plans for what the simulator needs.
@@ -147,9 +174,6 @@ pub fn run(setup: &TrialSetup<'_>, attempt: &GraspAttempt) -> Result<TrialOutcom
     if let Some(p) = &attempt.unreactive_plan {
         check_plan(p, "unreactive_plan")?;
     }
-    let params = setup.params;
-    let chain = setup.model.arm();
-    let base_from_world = setup.scene.world_from_robot_base().inverse();
     let ik = ik_params(setup.home);
     let reverse = attempt
         .unreactive_plan
@@ -157,196 +181,309 @@ pub fn run(setup: &TrialSetup<'_>, attempt: &GraspAttempt) -> Result<TrialOutcom
         .map(|p| reverse_check(setup, p, &ik))
         .transpose()
         .map_err(|e: WorldError| RobotError::Backend(e.to_string()))?;
-
-    let (reach, max_ik_residual) = match joint_path(
-        chain,
+    let base_from_world = setup.scene.world_from_robot_base().inverse();
+    let reach = match joint_path(
+        setup.model.arm(),
         &base_from_world,
         &plan.world_from_hand,
         setup.home,
         &ik,
+        ReachTolerance::of(setup.params),
     ) {
         Ok(path) => path,
-        Err(OutOfReach {
-            sample,
-            position_error,
-        }) => {
-            let mut outcome = empty_outcome(params, started);
-            outcome.abort = Some(Abort::Unreachable {
-                sample,
-                position_error,
-            });
-            outcome.reverse_check = reverse;
-            return Ok(outcome);
-        }
+        Err(out) => return Ok(unreachable_outcome(setup.params, out, reverse, started)),
     };
 
-    let mut world = SimWorld::build(setup.scene, setup.instance, setup.model, setup.home, params)
+    let mut trial = Trial::new(setup, plan)?;
+    trial.settle();
+    trial.reach(&reach);
+    trial.close();
+    let start = trial.lift(&ik)?;
+    trial.hold(&start);
+    let lift = trial.measure(&start);
+    Ok(trial.finish(lift, reverse, reach.max_residual, started))
+}
+
+/// The state of a running trial: the world, the plan, what has been recorded so far.
+struct Trial<'a> {
+    setup: &'a TrialSetup<'a>,
+    plan: &'a Plan,
+    world: SimWorld,
+    recorder: Recorder,
+    contacts: ContactLog,
+    tracking: TrackingErrors,
+    grip: Grip,
+    /// The highest the object rose above its height at the start of the lift, m.
+    max_rise: f64,
+    /// The arm's angles at the end of the last phase, rad.
+    arm: Vec<f64>,
+}
+
+/// What the lift starts from, for the measurement at the end of the hold.
+struct LiftStart {
+    object_height: f64,
+    fingers: [f64; 3],
+    hand_from_object: Isometry3<f64>,
+    /// The arm's joint angles at the top of the lift, rad.
+    lifted: Vec<f64>,
+}
+
+impl<'a> Trial<'a> {
+    fn new(setup: &'a TrialSetup<'a>, plan: &'a Plan) -> Result<Self, RobotError> {
+        let world = SimWorld::build(
+            setup.scene,
+            setup.instance,
+            setup.model,
+            setup.home,
+            setup.params,
+        )
         .map_err(|e| RobotError::Backend(e.to_string()))?;
-    let dt = params.dt;
-    let mut run = Run::new(&world, params.sample_period);
-    let spread = plan.spread;
-    let still = vec![0.0; chain.dof()];
-
-    // Settle: the objects come to rest, the fingers take their first planned angles.
-    let fingers_start = fingers_of(&plan.finger_angles[0]);
-    run.begin(Phase::Settle, &world);
-    while world.time < params.settle_time - 1e-9 {
-        world
-            .robot
-            .drive_arm(&mut world.physics, setup.home, &still);
-        world
-            .robot
-            .drive_fingers(&mut world.physics, &fingers_start, spread);
-        run.step(&mut world, Phase::Settle, None);
+        let recorder = Recorder::new(&world, setup.params.sample_period);
+        Ok(Self {
+            setup,
+            plan,
+            world,
+            recorder,
+            contacts: ContactLog::default(),
+            tracking: TrackingErrors::default(),
+            grip: Grip::default(),
+            max_rise: 0.0,
+            arm: setup.home.to_vec(),
+        })
     }
 
-    // Reach: joint targets and finger angles interpolated between the plan's samples.
-    run.begin(Phase::Reach, &world);
-    let plan_end = plan.times[plan.times.len() - 1] - plan.times[0];
-    let steps = (plan_end / dt).round() as usize;
-    let mut contacts = ContactLog::default();
-    let mut errors = Errors::default();
-    for k in 1..=steps {
-        let t = plan.times[0] + k as f64 * dt;
-        let (i, s) = bracket(&plan.times, t);
-        let q = lerp_vec(&reach[i], &reach[i + 1], s);
-        let v = rate(&reach[i], &reach[i + 1], plan.times[i + 1] - plan.times[i]);
-        let f = lerp_vec(&plan.finger_angles[i], &plan.finger_angles[i + 1], s);
-        world.robot.drive_arm(&mut world.physics, &q, &v);
-        world
-            .robot
-            .drive_fingers(&mut world.physics, &fingers_of(&f), spread);
-        run.step(&mut world, Phase::Reach, Some(&mut contacts));
-        let planned = plan.world_from_hand[i].lerp_slerp(&plan.world_from_hand[i + 1], s);
-        errors.add(&planned, &world.robot.world_from_hand(&world.physics));
+    fn params(&self) -> &'a SimParams {
+        self.setup.params
     }
-    let reach_end = reach[reach.len() - 1].clone();
 
-    // Close: every finger's target advances at the same rate until the finger lags behind it
-    // (the motor is at its torque limit against the object: it stalls) or reaches its limit.
-    run.begin(Phase::Close, &world);
-    let (_, closed_limit) = world.robot.proximal_limits();
-    let mut targets = world.robot.proximal_angles(&world.physics);
-    let mut done = [false; 3];
-    let mut stalled = [false; 3];
-    let mut grip = Grip::default();
-    let close_start = world.time;
-    let mut all_done_at = None;
-    while world.time - close_start < params.close_timeout {
-        let angles = world.robot.proximal_angles(&world.physics);
-        for f in 0..3 {
-            if done[f] {
-                continue;
-            }
-            if angles[f] >= closed_limit - 0.02 {
-                done[f] = true;
-            } else if targets[f] - angles[f] > params.stall_lag {
-                done[f] = true;
-                stalled[f] = true;
-                targets[f] = angles[f] + params.squeeze;
-            } else {
-                targets[f] += params.close_rate * dt;
-            }
-        }
-        world
-            .robot
-            .drive_arm(&mut world.physics, &reach_end, &still);
-        let (t, torques) = grip.command(&angles, &targets, &done, params);
-        world
-            .robot
-            .drive_fingers_with(&mut world.physics, &t, Some(&torques), spread);
-        run.step(&mut world, Phase::Close, None);
-        if done.iter().all(|d| *d) {
-            let at = *all_done_at.get_or_insert(world.time);
-            if world.time - at >= params.close_settle {
-                break;
-            }
+    /// Settle: the objects come to rest while the fingers take their first planned angles.
+    fn settle(&mut self) {
+        self.recorder.begin(Phase::Settle, &self.world);
+        let fingers = fingers_of(&self.plan.finger_angles[0]);
+        let still = vec![0.0; self.arm.len()];
+        while self.world.time < self.params().settle_time - 1e-9 {
+            self.world
+                .robot
+                .drive_arm(&mut self.world.physics, self.setup.home, &still);
+            self.world
+                .robot
+                .drive_fingers(&mut self.world.physics, &fingers, self.plan.spread);
+            self.recorder.step(&mut self.world, Phase::Settle, None);
         }
     }
 
-    // Lift: the palm rises straight up with a minimum-jerk profile, then holds.
-    run.begin(Phase::Lift, &world);
-    let world_from_base = setup.scene.world_from_robot_base();
-    let q_now = world.robot.arm_angles(&world.physics);
-    let world_from_hand_0 = world_from_base * chain.base_from_tool(&q_now);
-    let lift_samples = (params.lift_duration / 0.01).ceil().max(1.0) as usize;
-    let mut lift_path = Vec::with_capacity(lift_samples + 1);
-    let mut seed = q_now.clone();
-    for j in 0..=lift_samples {
-        let s = minimum_jerk(j as f64 / lift_samples as f64);
-        let mut pose = world_from_hand_0;
-        pose.translation.vector += Vector3::z() * (params.lift_height * s);
-        let q = match solve(chain, &(base_from_world * pose), &seed, &ik) {
-            Ok(sol) => sol.q,
-            Err(IkError::NotConverged { best_q, .. }) => best_q,
-            Err(e) => return Err(RobotError::Backend(e.to_string())),
+    /// Reach: joint targets and finger angles interpolated between the plan's samples.
+    fn reach(&mut self, path: &JointPath) {
+        self.recorder.begin(Phase::Reach, &self.world);
+        let plan = self.plan;
+        let dt = self.params().dt;
+        let plan_end = plan.times[plan.times.len() - 1] - plan.times[0];
+        let steps = (plan_end / dt).round() as usize;
+        for k in 1..=steps {
+            let t = plan.times[0] + k as f64 * dt;
+            let (i, s) = bracket(&plan.times, t);
+            let q = lerp_vec(&path.q[i], &path.q[i + 1], s);
+            let v = rate(
+                &path.q[i],
+                &path.q[i + 1],
+                plan.times[i + 1] - plan.times[i],
+            );
+            let f = lerp_vec(&plan.finger_angles[i], &plan.finger_angles[i + 1], s);
+            self.world.robot.drive_arm(&mut self.world.physics, &q, &v);
+            self.world
+                .robot
+                .drive_fingers(&mut self.world.physics, &fingers_of(&f), plan.spread);
+            self.recorder
+                .step(&mut self.world, Phase::Reach, Some(&mut self.contacts));
+            let planned = plan.world_from_hand[i].lerp_slerp(&plan.world_from_hand[i + 1], s);
+            let actual = self.world.robot.world_from_hand(&self.world.physics);
+            self.tracking.add(&planned, &actual);
+        }
+        self.arm = path.q[path.q.len() - 1].clone();
+    }
+
+    /// Close: every finger's target advances at the same rate until the finger lags behind it
+    /// (the motor is at its torque limit against the object: it stalls) or reaches its limit.
+    fn close(&mut self) {
+        self.recorder.begin(Phase::Close, &self.world);
+        let params = self.params();
+        let (_, closed_limit) = self.world.robot.proximal_limits();
+        let still = vec![0.0; self.arm.len()];
+        let mut targets = self.world.robot.proximal_angles(&self.world.physics);
+        let close_start = self.world.time;
+        let mut all_done_at = None;
+        while self.world.time - close_start < params.close_timeout {
+            let angles = self.world.robot.proximal_angles(&self.world.physics);
+            for f in 0..3 {
+                if self.grip.done[f] {
+                    continue;
+                }
+                if angles[f] >= closed_limit - params.closed_margin {
+                    self.grip.done[f] = true;
+                } else if targets[f] - angles[f] > params.stall_lag {
+                    self.grip.done[f] = true;
+                    self.grip.stalled[f] = true;
+                    targets[f] = angles[f] + params.squeeze;
+                } else {
+                    targets[f] += params.close_rate * params.dt;
+                }
+            }
+            self.grip.targets = targets;
+            self.world
+                .robot
+                .drive_arm(&mut self.world.physics, &self.arm, &still);
+            self.grip.drive(&mut self.world, params, self.plan.spread);
+            self.recorder.step(&mut self.world, Phase::Close, None);
+            if self.grip.done.iter().all(|d| *d) {
+                let at = *all_done_at.get_or_insert(self.world.time);
+                if self.world.time - at >= params.close_settle {
+                    break;
+                }
+            }
+        }
+    }
+
+    /// Lift: the palm rises straight up with a minimum-jerk profile; returns what the
+    /// measurement compares the end of the hold with.
+    fn lift(&mut self, ik: &IkParams) -> Result<LiftStart, RobotError> {
+        self.recorder.begin(Phase::Lift, &self.world);
+        let params = self.params();
+        let path = self.lift_path(ik)?;
+        let start = LiftStart {
+            object_height: self.world.world_from_target().translation.vector.z,
+            fingers: self.world.robot.proximal_angles(&self.world.physics),
+            hand_from_object: self.hand_from_object(),
+            lifted: path[path.len() - 1].clone(),
         };
-        seed = q.clone();
-        lift_path.push(q);
+        let samples = path.len() - 1;
+        let period = params.lift_sample_period;
+        let steps = (params.lift_duration / params.dt).round() as usize;
+        for k in 1..=steps {
+            let u = (k as f64 * params.dt / period).min(samples as f64);
+            let i = (u.floor() as usize).min(samples - 1);
+            let q = lerp_vec(&path[i], &path[i + 1], u - i as f64);
+            let v = rate(&path[i], &path[i + 1], period);
+            self.world.robot.drive_arm(&mut self.world.physics, &q, &v);
+            self.grip.drive(&mut self.world, params, self.plan.spread);
+            self.recorder.step(&mut self.world, Phase::Lift, None);
+            self.track_rise(start.object_height);
+        }
+        self.arm = start.lifted.clone();
+        Ok(start)
     }
-    let z0 = world.world_from_target().translation.vector.z;
-    let fingers0 = world.robot.proximal_angles(&world.physics);
-    let hand_from_object0 =
-        world.robot.world_from_hand(&world.physics).inverse() * world.world_from_target();
-    let lift_steps = (params.lift_duration / dt).round() as usize;
-    let mut max_rise: f64 = 0.0;
-    for k in 1..=lift_steps {
-        let u = (k as f64 * dt / 0.01).min(lift_samples as f64);
-        let i = (u.floor() as usize).min(lift_samples - 1);
-        let q = lerp_vec(&lift_path[i], &lift_path[i + 1], u - i as f64);
-        let v = rate(&lift_path[i], &lift_path[i + 1], 0.01);
-        world.robot.drive_arm(&mut world.physics, &q, &v);
-        grip.drive(&mut world, &targets, &done, params, spread);
-        run.step(&mut world, Phase::Lift, None);
-        max_rise = max_rise.max(world.world_from_target().translation.vector.z - z0);
-    }
-    run.begin(Phase::Hold, &world);
-    let lifted_q = lift_path[lift_samples].clone();
-    let hold_start = world.time;
-    while world.time - hold_start < params.hold_duration - 1e-9 {
-        world.robot.drive_arm(&mut world.physics, &lifted_q, &still);
-        grip.drive(&mut world, &targets, &done, params, spread);
-        run.step(&mut world, Phase::Hold, None);
-        max_rise = max_rise.max(world.world_from_target().translation.vector.z - z0);
-    }
-    run.finish(&world);
 
-    // Measure.
-    let fingers1 = world.robot.proximal_angles(&world.physics);
-    let finger_motion: f64 = fingers0
-        .iter()
-        .zip(&fingers1)
-        .map(|(a, b)| (b - a).abs())
-        .sum();
-    let hand_from_object1 =
-        world.robot.world_from_hand(&world.physics).inverse() * world.world_from_target();
-    let held_at_end = hand_touches_target(&world);
-    let rise = world.world_from_target().translation.vector.z - z0;
-    let half = params.reward.min_rise_fraction * params.lift_height;
-    let lift = LiftMeasurement {
-        lift_height: params.lift_height,
-        object_rise: rise,
-        finger_motion,
-        slip: (hand_from_object1.translation.vector - hand_from_object0.translation.vector).norm(),
-        held_at_end,
-        dropped: max_rise >= half && !(held_at_end && rise >= half),
-    };
-    Ok(TrialOutcome {
-        reward: reward(&lift, &params.reward),
-        lift,
-        abort: None,
-        stalled: stalled.to_vec(),
-        clutter_contacts: contacts.into_contacts(),
-        reverse_check: reverse,
-        tracking: errors.finish(max_ik_residual),
-        phases: run.phases,
-        link_names: world.robot.link_names().to_vec(),
-        sample_period: params.sample_period,
-        samples: run.samples,
-        trial_time: world.time,
-        wall_time: started.elapsed().as_secs_f64(),
-        steps: world.steps,
-    })
+    /// The lift's joint-space path: the present palm pose raised by the lift height along a
+    /// minimum-jerk profile, one inverse-kinematics sample per lift sample period.
+    fn lift_path(&self, ik: &IkParams) -> Result<Vec<Vec<f64>>, RobotError> {
+        let params = self.params();
+        let chain = self.setup.model.arm();
+        let world_from_base = self.setup.scene.world_from_robot_base();
+        let base_from_world = world_from_base.inverse();
+        let q_now = self.world.robot.arm_angles(&self.world.physics);
+        let world_from_hand_0 = world_from_base * chain.base_from_hand(&q_now);
+        let samples = (params.lift_duration / params.lift_sample_period)
+            .ceil()
+            .max(1.0) as usize;
+        let mut path = Vec::with_capacity(samples + 1);
+        let mut seed = q_now;
+        for j in 0..=samples {
+            let s = minimum_jerk(j as f64 / samples as f64);
+            let mut pose = world_from_hand_0;
+            pose.translation.vector += Vector3::z() * (params.lift_height * s);
+            let q = match solve(chain, &(base_from_world * pose), &seed, ik) {
+                Ok(sol) => sol.q,
+                Err(IkError::NotConverged { best_q, .. }) => best_q,
+                Err(e) => return Err(RobotError::Backend(e.to_string())),
+            };
+            seed = q.clone();
+            path.push(q);
+        }
+        Ok(path)
+    }
+
+    /// Hold: the hand keeps the object still in the air.
+    fn hold(&mut self, start: &LiftStart) {
+        self.recorder.begin(Phase::Hold, &self.world);
+        let params = self.params();
+        let still = vec![0.0; self.arm.len()];
+        let hold_start = self.world.time;
+        while self.world.time - hold_start < params.hold_duration - 1e-9 {
+            self.world
+                .robot
+                .drive_arm(&mut self.world.physics, &self.arm, &still);
+            self.grip.drive(&mut self.world, params, self.plan.spread);
+            self.recorder.step(&mut self.world, Phase::Hold, None);
+            self.track_rise(start.object_height);
+        }
+        self.recorder.finish(&self.world);
+    }
+
+    fn track_rise(&mut self, object_height: f64) {
+        let rise = self.world.world_from_target().translation.vector.z - object_height;
+        self.max_rise = self.max_rise.max(rise);
+    }
+
+    fn hand_from_object(&self) -> Isometry3<f64> {
+        self.world
+            .robot
+            .world_from_hand(&self.world.physics)
+            .inverse()
+            * self.world.world_from_target()
+    }
+
+    /// What the reward is computed from: the object's rise, the fingers' motion and the slip
+    /// since `start`, and whether the hand still holds the object.
+    fn measure(&self, start: &LiftStart) -> LiftMeasurement {
+        let params = self.params();
+        let fingers = self.world.robot.proximal_angles(&self.world.physics);
+        let finger_motion: f64 = start
+            .fingers
+            .iter()
+            .zip(&fingers)
+            .map(|(a, b)| (b - a).abs())
+            .sum();
+        let held_at_end = hand_touches_target(&self.world);
+        let rise = self.world.world_from_target().translation.vector.z - start.object_height;
+        let half = params.reward.min_rise_fraction * params.lift_height;
+        let slip =
+            self.hand_from_object().translation.vector - start.hand_from_object.translation.vector;
+        LiftMeasurement {
+            lift_height: params.lift_height,
+            object_rise: rise,
+            finger_motion,
+            slip: slip.norm(),
+            held_at_end,
+            dropped: self.max_rise >= half && !(held_at_end && rise >= half),
+        }
+    }
+
+    fn finish(
+        self,
+        lift: LiftMeasurement,
+        reverse: Option<crate::robot::trial::ReverseCheck>,
+        max_ik_residual: f64,
+        started: Instant,
+    ) -> TrialOutcome {
+        let params = self.params();
+        let (clutter_contacts, reach_touch) = self.contacts.finish();
+        TrialOutcome {
+            reward: reward(&lift, &params.reward),
+            lift,
+            abort: None,
+            stalled: self.grip.stalled.to_vec(),
+            clutter_contacts,
+            reach_touch,
+            reverse_check: reverse,
+            tracking: self.tracking.finish(max_ik_residual),
+            phases: self.recorder.phases,
+            link_names: self.world.robot.link_names().to_vec(),
+            sample_period: params.sample_period,
+            samples: self.recorder.samples,
+            trial_time: self.world.time,
+            wall_time: started.elapsed().as_secs_f64(),
+            steps: self.world.steps,
+        }
+    }
 }
 
 /// Whether any hand link touches the target.
@@ -365,14 +502,24 @@ fn hand_touches_target(world: &SimWorld) -> bool {
     })
 }
 
-fn empty_outcome(params: &SimParams, started: Instant) -> TrialOutcome {
+/// The outcome of a trial whose reach left the arm's workspace: reward 0, nothing simulated.
+fn unreachable_outcome(
+    params: &SimParams,
+    out: OutOfReach,
+    reverse_check: Option<crate::robot::trial::ReverseCheck>,
+    started: Instant,
+) -> TrialOutcome {
     TrialOutcome {
         reward: 0.0,
         lift: LiftMeasurement::nothing(params.lift_height),
-        abort: None,
+        abort: Some(Abort::Unreachable {
+            sample: out.sample,
+            position_error: out.position_error,
+        }),
         stalled: vec![false; 3],
         clutter_contacts: Vec::new(),
-        reverse_check: None,
+        reach_touch: ReachTouch::default(),
+        reverse_check,
         tracking: Tracking::default(),
         phases: Vec::new(),
         link_names: Vec::new(),
@@ -384,33 +531,33 @@ fn empty_outcome(params: &SimParams, started: Instant) -> TrialOutcome {
     }
 }
 
-/// The hand's grip once fingers stop: a stopped finger keeps squeezing with its drive torque
-/// and may close further, but resists opening with the holding torque (a worm gear does not
-/// backdrive), ratcheting on the most closed angle it has reached.
+/// The hand's grip from the close on: fingers still closing follow their targets; a stopped
+/// finger keeps squeezing with its drive torque and may close further, but resists opening with
+/// the holding torque (a worm gear does not backdrive), ratcheting on the most closed angle it
+/// has reached.
 #[derive(Default)]
 struct Grip {
+    /// Each finger's closing target, rad.
+    targets: [f64; 3],
+    /// Whether each finger has stopped (stalled or closed to its limit).
+    done: [bool; 3],
+    /// Whether each finger stalled on contact.
+    stalled: [bool; 3],
     most_closed: [Option<f64>; 3],
 }
 
 impl Grip {
-    /// Motor targets and torque limits for fingers at `angles` whose closing targets are
-    /// `targets`; fingers with `done[f]` hold.
-    fn command(
-        &mut self,
-        angles: &[f64; 3],
-        targets: &[f64; 3],
-        done: &[bool; 3],
-        params: &SimParams,
-    ) -> ([f64; 3], [f64; 3]) {
-        let mut t = *targets;
+    /// Motor targets and torque limits for fingers at `angles`.
+    fn command(&mut self, angles: &[f64; 3], params: &SimParams) -> ([f64; 3], [f64; 3]) {
+        let mut t = self.targets;
         let mut torques = [params.finger_max_torque; 3];
         for f in 0..3 {
-            if !done[f] {
+            if !self.done[f] {
                 continue;
             }
             let held = self.most_closed[f].get_or_insert(angles[f]);
             *held = held.max(angles[f]);
-            if angles[f] < *held - 0.005 {
+            if angles[f] < *held - params.backdrive_tolerance {
                 // Pushed open: the gear holds.
                 t[f] = *held;
                 torques[f] = params.finger_holding_torque;
@@ -420,62 +567,60 @@ impl Grip {
         }
         (t, torques)
     }
-}
 
-impl Grip {
     /// Commands the fingers of `world` as [`Grip::command`] says.
-    fn drive(
-        &mut self,
-        world: &mut SimWorld,
-        targets: &[f64; 3],
-        done: &[bool; 3],
-        params: &SimParams,
-        spread: f64,
-    ) {
+    fn drive(&mut self, world: &mut SimWorld, params: &SimParams, spread: f64) {
         let angles = world.robot.proximal_angles(&world.physics);
-        let (t, torques) = self.command(&angles, targets, done, params);
+        let (t, torques) = self.command(&angles, params);
         world
             .robot
             .drive_fingers_with(&mut world.physics, &t, Some(&torques), spread);
     }
 }
 
-/// Phase bookkeeping and trajectory samples.
-struct Run {
+/// Phase bookkeeping (simulated and wall-clock spans) and trajectory samples.
+struct Recorder {
     phases: Vec<PhaseSpan>,
     samples: Vec<TrialSample>,
     period: f64,
     next_sample: f64,
+    phase_started: Instant,
 }
 
-impl Run {
+impl Recorder {
     fn new(world: &SimWorld, period: f64) -> Self {
         Self {
             phases: Vec::new(),
             samples: Vec::new(),
             period,
             next_sample: world.time,
+            phase_started: Instant::now(),
+        }
+    }
+
+    fn end_phase(&mut self, world: &SimWorld) {
+        if let Some(last) = self.phases.last_mut() {
+            last.end = world.time;
+            last.wall_time = self.phase_started.elapsed().as_secs_f64();
         }
     }
 
     fn begin(&mut self, phase: Phase, world: &SimWorld) {
-        if let Some(last) = self.phases.last_mut() {
-            last.end = world.time;
-        }
+        self.end_phase(world);
         self.phases.push(PhaseSpan {
             phase,
             start: world.time,
             end: world.time,
+            wall_time: 0.0,
         });
+        self.phase_started = Instant::now();
         if self.samples.is_empty() {
             self.sample(world, phase);
         }
     }
 
     fn finish(&mut self, world: &SimWorld) {
-        if let Some(last) = self.phases.last_mut() {
-            last.end = world.time;
-        }
+        self.end_phase(world);
     }
 
     fn step(&mut self, world: &mut SimWorld, phase: Phase, contacts: Option<&mut ContactLog>) {
@@ -510,14 +655,14 @@ impl Run {
 
 /// Planned-versus-actual palm pose errors during the reach.
 #[derive(Default)]
-struct Errors {
+struct TrackingErrors {
     max_position: f64,
     sum_squares: f64,
     count: usize,
     max_orientation: f64,
 }
 
-impl Errors {
+impl TrackingErrors {
     fn add(&mut self, planned: &Isometry3<f64>, actual: &Isometry3<f64>) {
         let e = (planned.translation.vector - actual.translation.vector).norm();
         self.max_position = self.max_position.max(e);
