@@ -130,6 +130,52 @@ fn ask_tell_on_a_6d_problem_with_demonstrations() {
 }
 
 #[test]
+fn tell_accepts_every_point_ask_returns_at_the_bounds() {
+    // Issue 13: a scripted loop in the watering-can bounds died at the first ask that reached
+    // the upper end of x, 0.18, which came back as 0.18000000000000002 and was refused.
+    let dir = tempfile::tempdir().unwrap();
+    let s = Server::start(dir.path());
+    let bounds = json!([
+        [-0.16, 0.18],
+        [-0.1, 0.1],
+        [0.04, 0.25],
+        [-0.8, 0.8],
+        [-0.8, 0.8],
+        [-1.6, 1.6]
+    ]);
+    let lo_hi: Vec<[f64; 2]> = serde_json::from_value(bounds.clone()).unwrap();
+    let initial = json!([
+        {"x": [0.18, -0.1, 0.04, -0.8, 0.8, -1.6], "reward": 1.0},
+        {"x": [0.0, 0.0, 0.1, 0.0, 0.0, 0.0], "reward": 0.4},
+        {"x": [-0.16, 0.1, 0.25, 0.8, -0.8, 1.6], "reward": 0.2}
+    ]);
+    let (status, created) = s.post(
+        "/api/learners",
+        &json!({"bounds": bounds, "kernel_widths": [0.67, 0.03, 0.03, 0.24, 0.24, 0.48],
+                "initial": initial}),
+    );
+    assert_eq!(status, 201, "{created}");
+    let id = created["id"].as_str().unwrap().to_owned();
+    let inside = |x: &[f64]| x.iter().zip(&lo_hi).all(|(v, [lo, hi])| lo <= v && v <= hi);
+    for trial in 0..25 {
+        let (status, a) = s.post(&format!("/api/learners/{id}/ask"), &json!({}));
+        assert_eq!(status, 200, "{a}");
+        let x = x_of(&a);
+        assert!(inside(&x), "trial {trial}: x = {x:?}");
+        for c in a["candidates"].as_array().unwrap() {
+            assert!(inside(&x_of(c)), "trial {trial}: candidate {c}");
+        }
+        // Rewards grow towards the upper end of x, so the loop keeps asking at that bound.
+        let reward = ((x[0] + 0.16) / 0.34).clamp(0.0, 1.0);
+        let (status, t) = s.post(
+            &format!("/api/learners/{id}/tell"),
+            &json!({"x": x, "reward": reward}),
+        );
+        assert_eq!(status, 200, "trial {trial}: tell of {x:?} refused: {t}");
+    }
+}
+
+#[test]
 fn every_acknowledged_observation_survives_kill_minus_9() {
     let dir = tempfile::tempdir().unwrap();
     let s = Server::start(dir.path());

@@ -44,12 +44,26 @@ impl Bounds {
         self.hi(i) - self.lo(i)
     }
 
-    /// The centre of the box: where the learner asks first when it has no data.
+    /// The centre of the box: where the learner asks first when it has no data. Halving each end
+    /// first cannot overflow, and rounding keeps the sum between two representable ends.
     pub fn centre(&self) -> Vec<f64> {
-        self.intervals
+        let mut c: Vec<f64> = self
+            .intervals
             .iter()
-            .map(|[lo, hi]| 0.5 * (lo + hi))
-            .collect()
+            .map(|[lo, hi]| 0.5 * lo + 0.5 * hi)
+            .collect();
+        self.clamp(&mut c);
+        c
+    }
+
+    /// Clamps a point of this box's dimension into the box, in input coordinates. Every point the
+    /// learner reports goes through here last: a point computed in scaled coordinates and
+    /// unscaled can land one rounding step outside an end that is not exactly representable
+    /// after scaling ((0.18 / 0.67) · 0.67 = 0.18000000000000002), and `tell` would refuse it.
+    pub fn clamp(&self, x: &mut [f64]) {
+        for (v, &[lo, hi]) in x.iter_mut().zip(&self.intervals) {
+            *v = v.clamp(lo, hi);
+        }
     }
 
     /// The intervals, one `[lo, hi]` per dimension.
@@ -106,6 +120,18 @@ mod tests {
         assert!(Bounds::new(vec![]).is_err());
         let b = Bounds::new(vec![[0.0, 1.0], [-2.0, 2.0]]).unwrap();
         assert_eq!(b.centre(), vec![0.5, 0.0]);
+    }
+
+    #[test]
+    fn points_unscaled_past_an_end_are_clamped_onto_it() {
+        let b = Bounds::new(vec![[-0.16, 0.18], [0.04, 0.25]]).unwrap();
+        let mut x = vec![(0.18 / 0.67) * 0.67, 0.1];
+        assert!(b.check_point("x", &x).is_err());
+        b.clamp(&mut x);
+        assert_eq!(x, vec![0.18, 0.1]);
+        assert!(b.check_point("x", &b.centre()).is_ok());
+        let huge = Bounds::new(vec![[-f64::MAX, f64::MAX]]).unwrap();
+        assert_eq!(huge.centre(), vec![0.0]);
     }
 
     #[test]

@@ -245,6 +245,96 @@ fn check_observation(bounds: &Bounds, x: &[f64], reward: f64) -> Result<(), Lear
 #[cfg(test)]
 mod tests {
     use super::*;
+    use proptest::prelude::*;
+    use rand::{Rng, SeedableRng};
+
+    /// Asserts that `tell` would accept every point an answer reports.
+    fn assert_all_points_in_bounds(b: &Bounds, s: &Suggestion) {
+        assert!(
+            b.check_point("x", &s.x).is_ok(),
+            "x = {:?} outside {b:?}",
+            s.x
+        );
+        for m in &s.candidates {
+            assert!(
+                b.check_point("x", &m.x).is_ok(),
+                "candidate {:?} outside {b:?}",
+                m.x
+            );
+        }
+    }
+
+    #[test]
+    fn ask_points_lie_within_ends_that_scaling_cannot_represent() {
+        // Issue 13's watering-can bounds: with a kernel width of 0.67 m along x,
+        // (0.18 / 0.67) · 0.67 = 0.18000000000000002, one rounding unit past the upper end.
+        let b = Bounds::new(vec![
+            [-0.16, 0.18],
+            [-0.1, 0.1],
+            [0.04, 0.25],
+            [-0.8, 0.8],
+            [-0.8, 0.8],
+            [-1.6, 1.6],
+        ])
+        .unwrap();
+        let mut p = LearnerParams::for_bounds(&b);
+        p.kernel_widths[0] = 0.67;
+        let mut l = Learner::new(b.clone(), p).unwrap();
+        // Rewards grow towards the upper end of x and the corner (−0.1, 0.04, −0.8, 0.8, −1.6),
+        // so the best maxima sit on the bounds.
+        let reward = |x: &[f64]| ((x[0] + 0.16) / 0.34).clamp(0.0, 1.0);
+        l.tell(&[0.18, -0.1, 0.04, -0.8, 0.8, -1.6], 1.0).unwrap();
+        l.tell(&[0.0, 0.0, 0.1, 0.0, 0.0, 0.0], 0.4).unwrap();
+        for _ in 0..20 {
+            let s = l.ask();
+            assert_all_points_in_bounds(&b, &s);
+            l.tell(&s.x, reward(&s.x)).unwrap();
+        }
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 64, rng_seed: proptest::test_runner::RngSeed::Fixed(13), ..ProptestConfig::default() })]
+
+        #[test]
+        fn tell_accepts_every_point_ask_reports(seed in any::<u64>(), d in 1usize..=6, n in 0usize..12) {
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+            // Ends in hundredths, most of them not exactly representable, at three scales.
+            let scale = [1e-3, 1.0, 1e3][rng.random_range(0..3)];
+            let intervals: Vec<[f64; 2]> = (0..d)
+                .map(|_| {
+                    let lo = rng.random_range(-300i32..300) as f64 / 100.0;
+                    let hi = lo + rng.random_range(1i32..300) as f64 / 100.0;
+                    [lo * scale, hi * scale]
+                })
+                .collect();
+            let b = Bounds::new(intervals).unwrap();
+            let mut p = LearnerParams::for_bounds(&b);
+            for (i, w) in p.kernel_widths.iter_mut().enumerate() {
+                *w = b.range(i) * rng.random_range(0.05..0.8);
+            }
+            // Samples on the ends and inside, so that maxima reach the bounds.
+            let point = |rng: &mut rand_chacha::ChaCha8Rng| -> Vec<f64> {
+                (0..d)
+                    .map(|i| match rng.random_range(0..3) {
+                        0 => b.lo(i),
+                        1 => b.hi(i),
+                        _ => b.lo(i) + b.range(i) * rng.random::<f64>(),
+                    })
+                    .collect()
+            };
+            let prior: Vec<Observation> = (0..n)
+                .map(|_| Observation { x: point(&mut rng), reward: rng.random() })
+                .collect();
+            let mut l = Learner::with_observations(b.clone(), p, prior).unwrap();
+            for _ in 0..8 {
+                let s = l.ask();
+                for x in std::iter::once(&s.x).chain(s.candidates.iter().map(|m| &m.x)) {
+                    prop_assert!(b.check_point("x", x).is_ok(), "{:?} outside {:?}", x, b);
+                }
+                prop_assert!(l.tell(&s.x, rng.random()).is_ok());
+            }
+        }
+    }
 
     fn learner_1d() -> Learner {
         let b = Bounds::new(vec![[0.0, 1.0]]).unwrap();

@@ -419,8 +419,12 @@ pub fn find_maxima(
                 k = j;
             }
             let a = &ascents[k];
+            // The box is kept in scaled coordinates; unscaling can step one rounding unit past
+            // an end, so the reported point is clamped again in input coordinates.
+            let mut x = gp.unscale(&a.at.z);
+            bounds.clamp(&mut x);
             Maximum {
-                x: gp.unscale(&a.at.z),
+                x,
                 mean: a.at.mean,
                 std: a.at.std,
                 merit: a.at.merit,
