@@ -9,13 +9,15 @@ fn main() {
             let t = std::time::Instant::now();
             let s = l.ask();
             println!(
-                "d{d} n{n}: {:.1} ms, starts {} steps {} evals {} maxima {} conv {}",
+                "d{d} n{n}: {:.1} ms, starts {} steps {} evals {} hessians {} maxima {} conv {} merit {:.6}",
                 t.elapsed().as_secs_f64() * 1e3,
                 s.stats.starts,
                 s.stats.steps,
                 s.stats.evaluations,
+                s.stats.curvatures,
                 s.maxima,
-                s.candidates.iter().filter(|m| m.converged).count()
+                s.candidates.iter().filter(|m| m.converged).count(),
+                s.merit
             );
         }
     }

@@ -4,7 +4,7 @@ use super::bounds::Bounds;
 use super::error::{LearnerError, check_finite};
 use super::gp::Gp;
 use super::hyperparameters::{WidthFit, fit_widths};
-use super::mode_search::{Maximum, SearchStats, find_maxima};
+use super::mode_search::{Maximum, SearchStats, find_maxima, resume_unconverged_leader};
 use super::params::LearnerParams;
 use serde::{Deserialize, Serialize};
 
@@ -32,8 +32,9 @@ pub struct Suggestion {
     pub exploitation: f64,
     /// Number of distinct local maxima found.
     pub maxima: usize,
-    /// The paper's convergence criterion: μ(x) exceeds the merit of every other distinct
-    /// maximum (vacuously true when only one maximum was found; false with no data).
+    /// The paper's convergence criterion: `x` is a confirmed local maximum and μ(x) exceeds the
+    /// merit of every other distinct maximum (vacuously true when only one maximum was found;
+    /// false with no data).
     pub converged: bool,
     /// The distinct maxima, best merit first (the first is `x`).
     pub candidates: Vec<Maximum>,
@@ -137,9 +138,14 @@ impl Learner {
                 stats: SearchStats::default(),
             };
         }
-        let (candidates, stats) = find_maxima(&self.gp, &self.bounds, &starts, &search);
+        let (candidates, mut stats) = find_maxima(&self.gp, &self.bounds, &starts, &search);
+        // Algorithm 1 climbs every start "while not converged": a leader stopped by the
+        // iteration cap climbs on before it is chosen.
+        let candidates =
+            resume_unconverged_leader(&self.gp, &self.bounds, candidates, &search, &mut stats);
         let best = candidates[0].clone();
-        let converged = candidates[1..].iter().all(|m| best.mean > m.merit);
+        // The paper's criterion, for a leader that is a confirmed maximum.
+        let converged = best.converged && candidates[1..].iter().all(|m| best.mean > m.merit);
         Suggestion {
             x: best.x,
             mean: best.mean,
@@ -381,6 +387,32 @@ mod tests {
         let (i, best, mean) = l.best().unwrap();
         assert!((best.x[0] - 0.7).abs() < 0.05);
         assert!((mean - l.predict(&l.observations()[i].x).0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn an_unconverged_leader_climbs_on_and_is_never_called_converged() {
+        // Issue 13: ask returned candidates[0] without checking that its ascent converged, and
+        // with one maximum found the paper's criterion held vacuously.
+        let b = Bounds::new(vec![[0.0, 1.0]]).unwrap();
+        let mut p = LearnerParams::for_bounds(&b);
+        p.kernel_widths = vec![0.1];
+        p.search.max_iterations = 1;
+        p.search.max_stretch = 1.0;
+        let mut l = Learner::new(b.clone(), p.clone()).unwrap();
+        l.tell(&[0.2], 0.3).unwrap();
+        l.tell(&[0.5], 0.9).unwrap();
+        let s = l.ask();
+        let (raw, _) = find_maxima(l.gp(), &b, &[vec![0.2], vec![0.5]], &p.search);
+        assert!(!raw[0].converged);
+        // The leader climbed on: more steps than the single one each start had.
+        assert!(s.stats.steps > 2 && s.merit >= raw[0].merit, "{s:?}");
+        assert!(!s.converged || s.candidates[0].converged, "{s:?}");
+        // With the default budget the same data converge.
+        let mut p = p;
+        p.search = crate::learner::SearchParams::default();
+        let l = Learner::with_observations(b, p, l.observations().to_vec()).unwrap();
+        let s = l.ask();
+        assert!(s.candidates[0].converged && s.converged, "{s:?}");
     }
 
     #[test]

@@ -354,6 +354,68 @@ impl Gp {
     }
 }
 
+/// Second derivatives of μ and σ² (in scaled coordinates) at one point.
+#[derive(Debug, Clone)]
+pub struct Curvature {
+    /// ∂²μ/∂z².
+    pub hess_mean: DMatrix<f64>,
+    /// ∂²σ²/∂z².
+    pub hess_var: DMatrix<f64>,
+}
+
+impl Gp {
+    /// ∂²μ and ∂²σ² at scaled points, in parallel: O(N² d) each, d times the cost of a probe, so
+    /// the mode search asks for it only where an ascent stops.
+    ///
+    /// With `r_j = z_j − z`, `∂k_j = k_j r_j` and `∂²k_j = k_j (r_j r_jᵀ − I)`:
+    /// `∂²μ = Σ α_j k_j (r_j r_jᵀ − I)` and, from σ² = σ_a² − kᵀAk with β = Ak and J the matrix
+    /// whose rows are `k_j r_jᵀ`, `∂²σ² = −2 (Jᵀ A J + Σ β_j k_j (r_j r_jᵀ − I))`.
+    pub fn curvature(&self, zs: &[DVector<f64>]) -> Vec<Curvature> {
+        zs.par_iter().map(|z| self.curvature_at(z)).collect()
+    }
+
+    fn curvature_at(&self, z: &DVector<f64>) -> Curvature {
+        let (n, d) = (self.len(), self.dim());
+        let mut hess_mean = DMatrix::zeros(d, d);
+        let mut hess_var = DMatrix::zeros(d, d);
+        if n == 0 {
+            return Curvature {
+                hess_mean,
+                hess_var,
+            };
+        }
+        let r = DMatrix::from_fn(n, d, |j, i| self.z[(i, j)] - z[i]);
+        let k = DVector::from_fn(n, |j, _| {
+            self.signal_var * (-0.5 * r.row(j).norm_squared()).exp()
+        });
+        let beta = &self.precision * &k;
+        let mut jac = r.clone();
+        for j in 0..n {
+            jac.row_mut(j).scale_mut(k[j]);
+        }
+        let a_jac = &self.precision * &jac;
+        let jt_a_j = jac.tr_mul(&a_jac);
+        // Σ w_j (r_j r_jᵀ − I) = Rᵀ diag(w) R − (Σ w) I for the weights w = α∘k and β∘k.
+        let weighted = |w: &DVector<f64>| {
+            let mut wr = r.clone();
+            for j in 0..n {
+                wr.row_mut(j).scale_mut(w[j]);
+            }
+            let mut m = r.tr_mul(&wr);
+            for i in 0..d {
+                m[(i, i)] -= w.sum();
+            }
+            m
+        };
+        hess_mean += weighted(&k.component_mul(&self.alpha));
+        hess_var -= (jt_a_j + weighted(&k.component_mul(&beta))) * 2.0;
+        Curvature {
+            hess_mean,
+            hess_var,
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -445,6 +507,43 @@ mod tests {
                 let gv = (pp[0].var - pp[1].var) / (2.0 * h);
                 prop_assert!((gm - p.grad_mean[i]).abs() < 1e-6);
                 prop_assert!((gv - p.grad_var[i]).abs() < 1e-6);
+            }
+        }
+    }
+
+    #[test]
+    fn curvature_matches_finite_differences_of_the_gradients() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let mut gp = Gp::new(0.75, 0.1, vec![0.3, 0.2, 0.4]);
+        for _ in 0..15 {
+            let x: Vec<f64> = (0..3).map(|_| rng.random::<f64>()).collect();
+            gp.push(&x, rng.random::<f64>());
+        }
+        for _ in 0..5 {
+            let z = DVector::from_fn(3, |_, _| rng.random::<f64>() * 3.0);
+            let c = gp.curvature(std::slice::from_ref(&z)).pop().unwrap();
+            let h = 1e-5;
+            for i in 0..3 {
+                let mut zp = z.clone();
+                zp[i] += h;
+                let mut zm = z.clone();
+                zm[i] -= h;
+                let pp = gp.probe(&[zp, zm]);
+                for l in 0..3 {
+                    let hm = (pp[0].grad_mean[l] - pp[1].grad_mean[l]) / (2.0 * h);
+                    let hv = (pp[0].grad_var[l] - pp[1].grad_var[l]) / (2.0 * h);
+                    assert!(
+                        (hm - c.hess_mean[(l, i)]).abs() < 1e-6,
+                        "{hm} {}",
+                        c.hess_mean[(l, i)]
+                    );
+                    assert!(
+                        (hv - c.hess_var[(l, i)]).abs() < 1e-6,
+                        "{hv} {}",
+                        c.hess_var[(l, i)]
+                    );
+                }
             }
         }
     }

@@ -12,10 +12,14 @@
 //! halved rather than taken.
 //!
 //! A zero gradient does not make a maximum: a start placed exactly on a lone sample sits at a
-//! minimum of σ, where the gradient vanishes by symmetry. When a start's gradient vanishes the
-//! search probes the points `escape_probe` kernel widths away along each axis and moves to the
-//! best of them if it has a higher merit (a few times at most), so that what it reports are
-//! local maxima, not saddles or minima.
+//! minimum of σ, where the gradient vanishes by symmetry, and an ascent that keeps to a symmetry
+//! axis climbs to a saddle. Wherever an ascent's projected gradient vanishes, the search computes
+//! the merit's Hessian over the coordinates not held by a bound ([`Gp::curvature`]). Its largest
+//! eigenvalue clearly negative confirms a maximum; otherwise the search probes both ways along
+//! that eigenvector (far enough for the curvature to show above the gradient tolerance) and
+//! moves to the better probe if it raises the merit, then climbs on (a few times at most). A
+//! stationary point that no probe can leave is a (flat) maximum; one still not confirmed when
+//! the escapes run out is reported unconverged. So `converged` means a confirmed local maximum.
 //!
 //! All starts advance together: each round evaluates every active start's proposal in one
 //! batch, which the GP computes as parallel matrix products. Starts that arrive in the same
@@ -24,10 +28,10 @@
 //! ascent reaches, without the work being done twice.
 
 use super::bounds::Bounds;
-use super::gp::{Gp, Probe};
+use super::gp::{Curvature, Gp, Probe};
 use super::params::SearchParams;
 use super::step_bound::{mean_curvature_bound, std_curvature_bound};
-use nalgebra::DVector;
+use nalgebra::{DMatrix, DVector};
 
 /// One local maximum of the merit, in input coordinates.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
@@ -55,6 +59,8 @@ pub struct SearchStats {
     pub steps: usize,
     /// Number of merit evaluations, over all starts.
     pub evaluations: usize,
+    /// Number of second-order tests (merit Hessians) at stationary points.
+    pub curvatures: usize,
 }
 
 /// The merit and its gradient in scaled coordinates at one probed point.
@@ -65,6 +71,8 @@ pub(crate) struct MeritPoint {
     pub std: f64,
     pub merit: f64,
     pub grad: DVector<f64>,
+    /// ∂σ²/∂z, for the merit's Hessian where an ascent stops.
+    pub grad_var: DVector<f64>,
 }
 
 impl MeritPoint {
@@ -79,6 +87,7 @@ impl MeritPoint {
             std,
             merit: p.mean + kappa * std,
             grad,
+            grad_var: p.grad_var,
         }
     }
 }
@@ -143,10 +152,31 @@ struct Ascent {
     previous: Option<(DVector<f64>, DVector<f64>)>,
     /// Probing moves left for escaping stationary points that are not maxima.
     escapes_left: usize,
+    /// The projected gradient vanished: the point waits for the second-order test.
+    stationary: bool,
     /// The pending proposal.
     proposal: Option<Proposal>,
     /// The start this one joined when they met.
     joined: Option<usize>,
+}
+
+impl Ascent {
+    fn new(at: MeritPoint, params: &SearchParams) -> Self {
+        Self {
+            at,
+            stretch: 2.0,
+            fallback: false,
+            shrink: 1.0,
+            iterations: 0,
+            done: false,
+            converged: false,
+            previous: None,
+            escapes_left: params.max_escapes,
+            stationary: false,
+            proposal: None,
+            joined: None,
+        }
+    }
 }
 
 /// What an ascent wants evaluated next.
@@ -180,7 +210,20 @@ struct Context<'a> {
     std_floor: f64,
 }
 
-impl Context<'_> {
+impl<'a> Context<'a> {
+    fn new(gp: &'a Gp, bounds: &Bounds, params: &'a SearchParams) -> Self {
+        let alpha = gp.alpha();
+        let rkhs_sq = alpha.dot(gp.rewards()) - gp.effective_noise_var() * alpha.norm_squared();
+        Self {
+            gp,
+            params,
+            bx: ScaledBox::new(gp, bounds),
+            signal_std: gp.signal_var().sqrt(),
+            rkhs_norm: rkhs_sq.max(0.0).sqrt(),
+            std_floor: 1e-12 * gp.signal_var().sqrt(),
+        }
+    }
+
     fn probe(&self, zs: Vec<DVector<f64>>) -> Vec<MeritPoint> {
         let probes = self.gp.probe(&zs);
         zs.into_iter()
@@ -195,15 +238,10 @@ impl Context<'_> {
         let g = self.bx.project(&a.at.z, &a.at.grad);
         let g_norm = g.norm();
         if g_norm <= p.gradient_tolerance {
-            let zs = self.escape_probes(&a.at.z);
-            // Only a start that never moved can sit on a minimum or saddle: an ascent that
-            // climbed to a stationary point found a maximum in practice.
-            if a.escapes_left == 0 || zs.is_empty() || a.previous.is_some() {
-                a.done = true;
-                a.converged = true;
-            } else {
-                a.proposal = Some(Proposal::Escape { zs });
-            }
+            // A vanishing gradient makes a stationary point, not a maximum: an ascent can climb
+            // to a saddle (along a symmetry axis, say) as well as a start can sit on one. The
+            // second-order test in `confirm` decides.
+            a.stationary = true;
             return;
         }
         // A guaranteed step shrunk ten times failed to rounding: the merit is flat to machine
@@ -270,23 +308,119 @@ impl Context<'_> {
         a.proposal = Some(Proposal::Step { z, promised, long });
     }
 
-    /// The points `escape_probe` away from `z` along each axis, inside the box.
-    fn escape_probes(&self, z: &DVector<f64>) -> Vec<DVector<f64>> {
-        let h = self.params.escape_probe;
-        let mut out = Vec::new();
-        for i in 0..z.len() {
-            for sign in [-1.0, 1.0] {
-                let mut q = z.clone();
-                q[i] += sign * h;
-                self.bx.clamp(&mut q);
-                if q[i] != z[i] {
-                    out.push(q);
-                }
+    /// The second-order test at a stationary point of `a`, given the curvature of μ and σ²
+    /// there: confirms a maximum (done, converged) or proposes the two probes along the
+    /// direction of largest curvature of the merit, restricted to the coordinates not held by a
+    /// bound. The merit's Hessian is `∂²μ + κ (∂²σ²/(2σ) − ∂σ² ∂σ²ᵀ/(4σ³))`.
+    fn confirm(&self, a: &mut Ascent, c: &Curvature) {
+        a.stationary = false;
+        let p = self.params;
+        let z = &a.at.z;
+        let free: Vec<usize> = (0..z.len())
+            .filter(|&i| z[i] > self.bx.lo[i] && z[i] < self.bx.hi[i])
+            .collect();
+        if free.is_empty() {
+            // A corner with the gradient pointing out of the box: a maximum (KKT).
+            a.done = true;
+            a.converged = true;
+            return;
+        }
+        let kappa = p.exploration;
+        let s = a.at.std.max(self.std_floor);
+        let gv = &a.at.grad_var;
+        let h = DMatrix::from_fn(free.len(), free.len(), |r, q| {
+            let (i, j) = (free[r], free[q]);
+            c.hess_mean[(i, j)]
+                + kappa * (c.hess_var[(i, j)] / (2.0 * s) - gv[i] * gv[j] / (4.0 * s * s * s))
+        });
+        // A Hessian that is not finite (σ at its floor) cannot confirm anything.
+        let Some(eig) = nalgebra::SymmetricEigen::try_new(h, f64::EPSILON, 1000) else {
+            a.done = true;
+            return;
+        };
+        let (top, lambda) = eig
+            .eigenvalues
+            .iter()
+            .copied()
+            .enumerate()
+            .max_by(|x, y| x.1.total_cmp(&y.1))
+            .expect("at least one free coordinate");
+        if lambda < -CURVATURE_MARGIN {
+            a.done = true;
+            a.converged = true;
+            return;
+        }
+        if a.escapes_left == 0 {
+            // Still not a maximum after every escape allowed: report it as unconverged.
+            a.done = true;
+            return;
+        }
+        // Far enough that the curvature's gain ½λh² beats what a gradient below the tolerance
+        // could lose, 10 times over; at least `escape_probe`, at most one step.
+        let reach = if lambda > 0.0 {
+            (20.0 * p.gradient_tolerance / lambda)
+                .min(p.max_step)
+                .max(p.escape_probe)
+        } else {
+            p.escape_probe
+        };
+        let e = eig.eigenvectors.column(top);
+        let mut zs = Vec::with_capacity(2);
+        for sign in [-1.0, 1.0] {
+            let mut q = z.clone();
+            for (r, &i) in free.iter().enumerate() {
+                q[i] += sign * reach * e[r];
+            }
+            self.bx.clamp(&mut q);
+            if q != *z {
+                zs.push(q);
             }
         }
-        out
+        if zs.is_empty() {
+            a.done = true;
+            a.converged = true;
+        } else {
+            a.proposal = Some(Proposal::Escape { zs });
+        }
+    }
+
+    /// Takes or refuses the evaluated step of `a` (Eq. 2's guarantee, or the longer step's
+    /// promise) and sets up the next proposal's length.
+    fn settle_step(
+        &self,
+        a: &mut Ascent,
+        candidate: MeritPoint,
+        promised: f64,
+        long: bool,
+    ) -> bool {
+        a.iterations += 1;
+        let gain = candidate.merit - a.at.merit;
+        let accept = if long { gain >= promised } else { gain >= 0.0 };
+        if accept {
+            let old = std::mem::replace(&mut a.at, candidate);
+            a.previous = Some((old.z, old.grad));
+            if long {
+                a.stretch = (a.stretch * 2.0).min(self.params.max_stretch);
+            }
+            a.fallback = false;
+            a.shrink = 1.0;
+        } else if long {
+            a.stretch = (a.stretch * 0.5).max(2.0);
+            a.fallback = true;
+        } else {
+            // A guaranteed step (or one cut short by a bound) that rounding made worse: the
+            // next proposal is the guaranteed step at half the length, and so on.
+            a.fallback = true;
+            a.shrink *= 0.5;
+        }
+        accept
     }
 }
+
+/// Smallest curvature magnitude, in merit per squared kernel width, that a negative Hessian
+/// eigenvalue must have to confirm a maximum without probing: below it the merit is flat enough
+/// along that direction that the probes decide.
+const CURVATURE_MARGIN: f64 = 1e-6;
 
 /// Climbs the merit μ + κσ (κ = `params.exploration`) from every start (input coordinates,
 /// inside `bounds`) and returns the distinct maxima, best merit first, with statistics.
@@ -296,16 +430,7 @@ pub fn find_maxima(
     starts: &[Vec<f64>],
     params: &SearchParams,
 ) -> (Vec<Maximum>, SearchStats) {
-    let alpha = gp.alpha();
-    let rkhs_sq = alpha.dot(gp.rewards()) - gp.effective_noise_var() * alpha.norm_squared();
-    let ctx = Context {
-        gp,
-        params,
-        bx: ScaledBox::new(gp, bounds),
-        signal_std: gp.signal_var().sqrt(),
-        rkhs_norm: rkhs_sq.max(0.0).sqrt(),
-        std_floor: 1e-12 * gp.signal_var().sqrt(),
-    };
+    let ctx = Context::new(gp, bounds, params);
     let mut stats = SearchStats {
         starts: starts.len(),
         ..SearchStats::default()
@@ -322,31 +447,36 @@ pub fn find_maxima(
     let mut ascents: Vec<Ascent> = ctx
         .probe(initial)
         .into_iter()
-        .map(|at| Ascent {
-            at,
-            stretch: 2.0,
-            fallback: false,
-            shrink: 1.0,
-            iterations: 0,
-            done: false,
-            converged: false,
-            previous: None,
-            escapes_left: params.max_escapes,
-            proposal: None,
-            joined: None,
-        })
+        .map(|at| Ascent::new(at, params))
         .collect();
 
     loop {
         let mut active = Vec::new();
+        let mut stationary = Vec::new();
         for (i, a) in ascents.iter_mut().enumerate() {
             if a.done {
                 continue;
             }
             ctx.propose(a);
-            if a.proposal.is_some() {
+            if a.stationary {
+                stationary.push(i);
+            } else if a.proposal.is_some() {
                 active.push(i);
             }
+        }
+        if !stationary.is_empty() {
+            let zs: Vec<DVector<f64>> = stationary
+                .iter()
+                .map(|&i| ascents[i].at.z.clone())
+                .collect();
+            stats.curvatures += zs.len();
+            for (&i, c) in stationary.iter().zip(gp.curvature(&zs)) {
+                ctx.confirm(&mut ascents[i], &c);
+                if ascents[i].proposal.is_some() {
+                    active.push(i);
+                }
+            }
+            active.sort_unstable();
         }
         if active.is_empty() {
             break;
@@ -372,23 +502,8 @@ pub fn find_maxima(
             match a.proposal.take().expect("active has a proposal") {
                 Proposal::Step { promised, long, .. } => {
                     let candidate = candidates.into_iter().next().expect("one point per step");
-                    a.iterations += 1;
-                    let gain = candidate.merit - a.at.merit;
-                    let accept = if long { gain >= promised } else { gain >= 0.0 };
-                    if accept {
-                        let old = std::mem::replace(&mut a.at, candidate);
-                        a.previous = Some((old.z, old.grad));
+                    if ctx.settle_step(a, candidate, promised, long) {
                         stats.steps += 1;
-                        if long {
-                            a.stretch = (a.stretch * 2.0).min(params.max_stretch);
-                        }
-                        a.fallback = false;
-                        a.shrink = 1.0;
-                    } else if long {
-                        a.stretch = (a.stretch * 0.5).max(2.0);
-                        a.fallback = true;
-                    } else {
-                        a.shrink *= 0.5;
                     }
                 }
                 Proposal::Escape { .. } => {
@@ -399,6 +514,7 @@ pub fn find_maxima(
                             a.at = b;
                             a.previous = None;
                             a.fallback = false;
+                            a.shrink = 1.0;
                             stats.steps += 1;
                         }
                         _ => {
@@ -484,6 +600,38 @@ fn merge(gp: &Gp, mut found: Vec<Maximum>, radius: f64) -> Vec<Maximum> {
         }
     }
     kept.into_iter().map(|(_, m)| m).collect()
+}
+
+/// Most times [`resume_unconverged_leader`] continues an ascent that hit the iteration cap.
+pub const MAX_RESUMES: usize = 3;
+
+/// While the best of `maxima` (best first, as [`find_maxima`] returns them) stopped at the
+/// iteration cap, climbs on from it with a fresh budget (at most [`MAX_RESUMES`] times), so that
+/// the answer's leader is a confirmed maximum whenever the search can reach one. The statistics
+/// add up every resumed ascent.
+pub fn resume_unconverged_leader(
+    gp: &Gp,
+    bounds: &Bounds,
+    mut maxima: Vec<Maximum>,
+    params: &SearchParams,
+    stats: &mut SearchStats,
+) -> Vec<Maximum> {
+    for _ in 0..MAX_RESUMES {
+        match maxima.first() {
+            Some(m) if !m.converged => {}
+            _ => break,
+        }
+        let leader = maxima.remove(0);
+        let (mut again, more) = find_maxima(gp, bounds, std::slice::from_ref(&leader.x), params);
+        stats.steps += more.steps;
+        stats.evaluations += more.evaluations;
+        stats.curvatures += more.curvatures;
+        let mut m = again.remove(0);
+        m.starts = leader.starts;
+        maxima.push(m);
+        maxima = merge(gp, maxima, params.merge_radius);
+    }
+    maxima
 }
 
 #[cfg(test)]
@@ -580,6 +728,122 @@ mod tests {
                     prop_assert!(d > params.merge_radius);
                 }
                 prop_assert!(bounds.check_point("x", &a.x).is_ok());
+            }
+        }
+    }
+
+    /// The merit's Hessian (κ = 1) at an input point, in scaled coordinates.
+    fn merit_hessian(gp: &Gp, x: &[f64]) -> DMatrix<f64> {
+        let z = gp.scale(x);
+        let p = gp.probe(std::slice::from_ref(&z)).pop().unwrap();
+        let c = gp.curvature(std::slice::from_ref(&z)).pop().unwrap();
+        let s = p.std();
+        let g = &p.grad_var;
+        &c.hess_mean + &c.hess_var / (2.0 * s) - g * g.transpose() / (4.0 * s * s * s)
+    }
+
+    /// Eigenvalues of [`merit_hessian`], ascending.
+    fn merit_hessian_eigenvalues(gp: &Gp, x: &[f64]) -> Vec<f64> {
+        let h = merit_hessian(gp, x);
+        let mut e: Vec<f64> = h.symmetric_eigenvalues().iter().copied().collect();
+        e.sort_by(f64::total_cmp);
+        e
+    }
+
+    fn gp_2d(samples: &[([f64; 2], f64)]) -> Gp {
+        Gp::with_data(
+            0.75,
+            0.1,
+            vec![1.0, 1.0],
+            samples.iter().map(|(x, r)| (x.as_slice(), *r)),
+        )
+    }
+
+    #[test]
+    fn an_ascent_that_climbs_to_a_saddle_is_tested_and_climbs_on() {
+        // Issue 13: the start at (0, 0) climbs the symmetry axis to the saddle (2.090, 0)
+        // (merit 1.190), which was reported as a converged maximum; the maxima are at
+        // (1.987, ±0.963) with merit 1.278.
+        let gp = gp_2d(&[([0.0, 0.0], 0.3), ([2.2, 1.7], 1.0), ([2.2, -1.7], 1.0)]);
+        let bounds = Bounds::new(vec![[-5.0, 5.0]; 2]).unwrap();
+        let saddle = merit_hessian_eigenvalues(&gp, &[2.090, 0.0]);
+        assert!(saddle[0] < 0.0 && saddle[1] > 0.0, "{saddle:?}");
+        let (maxima, _) = find_maxima(&gp, &bounds, &[vec![0.0, 0.0]], &SearchParams::default());
+        let m = &maxima[0];
+        assert!(m.converged, "{m:?}");
+        assert!(
+            (m.x[0] - 1.987).abs() < 0.005 && (m.x[1].abs() - 0.963).abs() < 0.005,
+            "{m:?}"
+        );
+        assert!((m.merit - 1.278).abs() < 0.001, "{m:?}");
+        assert!(merit_hessian_eigenvalues(&gp, &m.x)[1] < 0.0);
+    }
+
+    #[test]
+    fn a_stationary_point_is_tested_along_its_hessian_not_only_the_axes() {
+        // Issue 13: high rewards on the diagonal, none on the anti-diagonal. The origin is a
+        // saddle whose curvature along both axes is negative, so probes along the axes
+        // "confirmed" it as a maximum.
+        let gp = gp_2d(&[
+            ([0.0, 0.0], 0.9),
+            ([0.6, 0.6], 1.0),
+            ([-0.6, -0.6], 1.0),
+            ([0.6, -0.6], 0.0),
+            ([-0.6, 0.6], 0.0),
+        ]);
+        let bounds = Bounds::new(vec![[-3.0, 3.0]; 2]).unwrap();
+        let origin = merit_hessian_eigenvalues(&gp, &[0.0, 0.0]);
+        assert!(
+            (origin[0] + 2.74).abs() < 0.01 && (origin[1] - 0.84).abs() < 0.01,
+            "{origin:?}"
+        );
+        let h = merit_hessian(&gp, &[0.0, 0.0]);
+        assert!(h[(0, 0)] < 0.0 && h[(1, 1)] < 0.0, "{h}");
+        let (maxima, _) = find_maxima(&gp, &bounds, &[vec![0.0, 0.0]], &SearchParams::default());
+        let m = &maxima[0];
+        let (mu, sd) = gp.predict(&[0.0, 0.0]);
+        assert!(m.converged, "{m:?}");
+        assert!(m.x[0].hypot(m.x[1]) > 0.05, "{m:?}");
+        assert!(m.merit > mu + sd + 1e-6, "{m:?}");
+        assert!(merit_hessian_eigenvalues(&gp, &m.x)[1] < 0.0);
+    }
+
+    #[test]
+    fn a_failed_guaranteed_step_is_retried_at_half_the_length() {
+        // Issue 13: a step that was not a stretched one (with max_stretch = 1, or cut short by a
+        // bound) only halved a factor that was read in the fallback state, so the same step was
+        // proposed ten times. Fail each kind once by hand and check the next proposal.
+        let gp = gp_2d(&[([0.0, 0.0], 0.3), ([0.8, 0.3], 0.9)]);
+        let bounds = Bounds::new(vec![[-2.0, 2.0], [-2.0, 2.0]]).unwrap();
+        let plain = SearchParams {
+            max_stretch: 1.0,
+            ..SearchParams::default()
+        };
+        let stretched = SearchParams::default();
+        // Next to the upper end of x, the step towards (0.8, 0.3) is cut short by the bound.
+        let near_bound = Bounds::new(vec![[-2.0, 0.01], [-2.0, 2.0]]).unwrap();
+        for (params, bounds, start) in [
+            (&plain, &bounds, [0.0, 0.0]),
+            (&stretched, &near_bound, [0.0, 0.0]),
+        ] {
+            let ctx = Context::new(&gp, bounds, params);
+            let z0 = gp.scale(&start);
+            let mut a = Ascent::new(ctx.probe(vec![z0]).pop().unwrap(), params);
+            let mut lengths = Vec::new();
+            for _ in 0..3 {
+                ctx.propose(&mut a);
+                let Some(Proposal::Step { z, promised, long }) = a.proposal.take() else {
+                    panic!("expected a step");
+                };
+                assert!(!long);
+                lengths.push((&z - &a.at.z).norm());
+                let mut worse = a.at.clone();
+                worse.merit -= 1.0;
+                assert!(!ctx.settle_step(&mut a, worse, promised, long));
+            }
+            assert!(lengths[0] > 0.0);
+            for w in lengths.windows(2) {
+                assert!((w[1] - 0.5 * w[0]).abs() <= 1e-12 * w[0], "{lengths:?}");
             }
         }
     }
