@@ -1,4 +1,5 @@
-//! Criterion benchmark of the learner's ask for d = 1 and 6 and N = 50 … 1000 samples.
+//! Criterion benchmark of the learner: ask for d = 1 and 6 and N = 50 … 1000 samples, tell up to
+//! N = 2000, and the merit landscape on a 64 × 64 slice.
 //!
 //! The samples imitate a learning run: 30 % spread uniformly over the box, 70 % clustered
 //! around two good regions (std 0.05 of the range), rewards from a smooth two-peaked function
@@ -7,7 +8,7 @@
 #![allow(missing_docs)]
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
-use grasplab::learner::{Bounds, Learner, LearnerParams};
+use grasplab::learner::{Bounds, Learner, LearnerParams, landscape};
 use rand::{Rng, SeedableRng};
 use rand_distr::{Distribution, Normal};
 
@@ -60,7 +61,7 @@ fn ask(c: &mut Criterion) {
 fn tell(c: &mut Criterion) {
     let mut group = c.benchmark_group("tell");
     group.sample_size(10);
-    for n in [100usize, 1000] {
+    for n in [100usize, 1000, 2000] {
         let learner = learner_with_samples(6, n, 2);
         group.bench_with_input(BenchmarkId::new("d6", n), &learner, |b, l| {
             b.iter_batched(
@@ -73,5 +74,15 @@ fn tell(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, ask, tell);
+fn merit_landscape(c: &mut Criterion) {
+    let mut group = c.benchmark_group("landscape");
+    group.sample_size(10);
+    let learner = learner_with_samples(6, 100, 1);
+    group.bench_function("d6/100/64x64", |b| {
+        b.iter(|| landscape(&learner, &[0, 1], 64, &[0.5; 6]).unwrap())
+    });
+    group.finish();
+}
+
+criterion_group!(benches, ask, tell, merit_landscape);
 criterion_main!(benches);

@@ -30,11 +30,25 @@ fn curvature_profile(s: f64) -> f64 {
 /// Upper bound on `|∂²k/∂t²| / σ_a²` of one kernel term, along any unit direction, over every
 /// point within `reach` of a point at distance `rho` from the term's centre.
 pub fn kernel_curvature_bound(rho: f64, reach: f64) -> f64 {
-    let s_lo = (rho - reach).max(0.0).powi(2);
-    let s_hi = (rho + reach).powi(2);
     // The profile falls on [0, 2], rises on [2, 3] and falls after 3: its supremum over
-    // [s_lo, s_hi] is at s_lo or at the local peak s = 3 clamped into the interval.
-    curvature_profile(s_lo).max(curvature_profile(3.0f64.clamp(s_lo, s_hi)))
+    // [s_lo, s_hi] is at s_lo or at the local peak s = 3 clamped into the interval. The
+    // branches below give the same value as that maximum with one exponential where it can.
+    let near = rho - reach;
+    if near <= 0.0 {
+        // s_lo = 0, where the profile takes its global maximum 1.
+        return 1.0;
+    }
+    let s_lo = near * near;
+    let at_lo = curvature_profile(s_lo);
+    if s_lo >= 3.0 {
+        return at_lo;
+    }
+    let s_hi = (rho + reach).powi(2);
+    if s_hi <= 2.0 {
+        // [s_lo, s_hi] lies where the profile falls.
+        return at_lo;
+    }
+    at_lo.max(curvature_profile(s_hi.min(3.0)))
 }
 
 /// Upper bound on |μ''| along any unit direction within `reach` of a point whose distances to
@@ -46,14 +60,17 @@ pub fn mean_curvature_bound(
     reach: f64,
     rkhs_norm: f64,
 ) -> f64 {
-    let local: f64 = alpha
-        .iter()
-        .zip(rhos)
-        .map(|(a, &rho)| a.abs() * kernel_curvature_bound(rho, reach))
-        .sum::<f64>()
-        * signal_var;
     let global = 3f64.sqrt() * signal_var.sqrt() * rkhs_norm;
-    local.min(global)
+    // The terms are not negative: once their sum passes the global bound, that one wins.
+    let cap = global / signal_var;
+    let mut local = 0.0;
+    for (a, &rho) in alpha.iter().zip(rhos) {
+        local += a.abs() * kernel_curvature_bound(rho, reach);
+        if local > cap {
+            return global;
+        }
+    }
+    (local * signal_var).min(global)
 }
 
 /// Upper bound on |σ''| along any unit direction where σ stays at or above `std_floor > 0`.
