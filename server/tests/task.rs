@@ -2,52 +2,23 @@
 //! `bench landscape` and `demonstrations grasps`: a good grasp lifts the object, a grasp beside
 //! it does not, and a batch of trials is the same on one thread and on two.
 
-use grasplab::motion::{GraspSkill, PlanParams};
-use grasplab::robot::{RobotModel, SimParams};
-use grasplab::scene::{Scene, SceneLibrary, SceneName};
-use grasplab::session::load_scene_skill;
-use grasplab::session::trial_batch::{BatchSetup, TrialJob, TrialSummary, run_batch, run_job};
+use grasplab::scene::{SceneLibrary, SceneName};
+use grasplab::session::trial_batch::{BatchResources, TrialJob, TrialSummary, run_batch, run_job};
 
-struct Task {
-    scene: Scene,
-    model: RobotModel,
-    skill: GraspSkill,
-    sim: SimParams,
-    plan: PlanParams,
+/// The shipped scene `name`'s batch resources.
+fn load(name: &str) -> BatchResources {
+    let scene = SceneLibrary::shipped()
+        .load(&SceneName::new(name).unwrap())
+        .unwrap()
+        .scene;
+    BatchResources::for_scene(scene).unwrap()
 }
 
-impl Task {
-    fn load(name: &str) -> Self {
-        let scene = SceneLibrary::shipped()
-            .load(&SceneName::new(name).unwrap())
-            .unwrap()
-            .scene;
-        let skill = load_scene_skill(&scene).unwrap();
-        let urdf = scene.resolve(scene.robot_urdf()).unwrap();
-        Self {
-            model: RobotModel::from_file(&urdf).unwrap(),
-            scene,
-            skill,
-            sim: SimParams::default(),
-            plan: PlanParams::default(),
-        }
-    }
-
-    fn setup(&self) -> BatchSetup<'_> {
-        BatchSetup {
-            scene: &self.scene,
-            model: &self.model,
-            skill: &self.skill,
-            sim: &self.sim,
-            plan: &self.plan,
-        }
-    }
-
-    fn run(&self, grasp: [f64; 6], seed: u64) -> TrialSummary {
-        let t = run_job(&self.setup(), TrialJob { grasp, seed });
-        assert!(t.error.is_none(), "{grasp:?}: {:?}", t.error);
-        t
-    }
+/// Runs one trial, which must not fail to observe or plan.
+fn run(task: &BatchResources, grasp: [f64; 6], seed: u64) -> TrialSummary {
+    let t = run_job(&task.setup(), TrialJob { grasp, seed });
+    assert!(t.error.is_none(), "{grasp:?}: {:?}", t.error);
+    t
 }
 
 /// Good grasps: across the box's width from above, the pinch centred on it (the simulator's own
@@ -57,7 +28,7 @@ const GOOD: [(&str, [f64; 6]); 1] = [("wooden-box", [0.0, -0.025, 0.14, 0.0, 0.0
 #[test]
 fn a_good_grasp_of_each_object_lifts_it() {
     for (scene, grasp) in GOOD {
-        let t = Task::load(scene).run(grasp, 1);
+        let t = run(&load(scene), grasp, 1);
         assert!(t.lifted, "{scene}: {t:?}");
         assert!(t.reward > 0.3, "{scene}: reward {}", t.reward);
     }
@@ -66,7 +37,7 @@ fn a_good_grasp_of_each_object_lifts_it() {
 #[test]
 fn a_grasp_beside_each_object_does_not_lift_it() {
     for (scene, _) in GOOD {
-        let task = Task::load(scene);
+        let task = load(scene);
         // The bounds' corner farthest from the object frame's origin in x and y, palm highest.
         let (lo, hi) = (task.scene.grasp_space().lo(), task.scene.grasp_space().hi());
         let corner = |i: usize| {
@@ -77,14 +48,14 @@ fn a_grasp_beside_each_object_does_not_lift_it() {
             }
         };
         let grasp = [corner(0), corner(1), hi[2], 0.0, 0.0, 0.0];
-        let t = task.run(grasp, 1);
+        let t = run(&task, grasp, 1);
         assert!(!t.lifted && t.reward == 0.0, "{scene} {grasp:?}: {t:?}");
     }
 }
 
 #[test]
 fn a_batch_is_the_same_on_one_thread_and_on_two() {
-    let task = Task::load("wooden-box");
+    let task = load("wooden-box");
     let jobs = [
         TrialJob {
             grasp: GOOD[0].1,

@@ -130,8 +130,8 @@ fn reward_colour(r: f64) -> RGBColor {
 }
 
 /// Draws the random grasps' rewards over grasp dimensions `dims` on `area`: grasps that earned
-/// nothing as small grey dots, the others coloured and sized by reward, the re-evaluated best
-/// grasp as a black cross.
+/// nothing as small grey dots, the others coloured and sized by reward (with a colour key), the
+/// re-evaluated best grasp as a black cross.
 ///
 /// # Errors
 /// If the backend fails to draw.
@@ -185,6 +185,24 @@ pub fn draw_scatter<DB: DrawingBackend>(
             reward_colour(t.reward).filled(),
         )
     }))?;
+    // The colour key: no series draws these points, only their legend entries.
+    for (r, label) in [
+        (0.0, "reward 0"),
+        (0.25, "0.25"),
+        (0.5, "0.5"),
+        (0.75, "0.75"),
+        (1.0, "1"),
+    ] {
+        let style = if r <= 0.0 {
+            RGBColor(190, 190, 190).filled()
+        } else {
+            reward_colour(r).filled()
+        };
+        chart
+            .draw_series(std::iter::empty::<Circle<(f64, f64), i32>>())?
+            .label(label)
+            .legend(move |(x, y)| Circle::new((x + 10, y), 5, style));
+    }
     if let Some(best) = landscape.reevaluated.first() {
         chart
             .draw_series(std::iter::once(Cross::new(
@@ -194,14 +212,14 @@ pub fn draw_scatter<DB: DrawingBackend>(
             )))?
             .label(format!("best re-evaluated ({:.3})", best.mean))
             .legend(|(x, y)| Cross::new((x + 10, y), 6, BLACK.stroke_width(2)));
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .background_style(WHITE.mix(0.9))
-            .border_style(RGBColor(180, 180, 180))
-            .label_font(("sans-serif", 14))
-            .draw()?;
     }
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperRight)
+        .background_style(WHITE.mix(0.9))
+        .border_style(RGBColor(180, 180, 180))
+        .label_font(("sans-serif", 14))
+        .draw()?;
     area.present()?;
     Ok(())
 }

@@ -7,7 +7,6 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, bail};
 use indicatif::{ProgressBar, ProgressStyle};
 
-use super::attempt::load_scene_skill;
 use super::command::load_scene;
 use super::demonstrated_grasps::{
     self as demos, Demonstration, MeasuredDemonstration, SitesFile, demonstrations_csv,
@@ -17,9 +16,9 @@ use super::landscape::{
     trials_csv,
 };
 use super::landscape_figures::{dimension, write_pngs};
-use super::trial_batch::{BatchSetup, ClutterRates, TrialJob, TrialSummary, run_batch};
-use crate::motion::PlanParams;
-use crate::robot::{RobotModel, SimParams};
+use super::trial_batch::{
+    BatchResources, BatchSetup, ClutterRates, TrialJob, TrialSummary, run_batch,
+};
 use crate::scene::{Scene, parse_demonstrated_grasps};
 
 /// `a,b`: two grasp dimension names (`x`, `y`, `z`, `rx`, `ry`, `rz`).
@@ -69,40 +68,25 @@ pub struct LandscapeArgs {
     pub scenes_dir: Option<PathBuf>,
 }
 
-/// Everything a batch needs, loaded once.
+/// A scene's batch resources, loaded once, and the progress bar its batches run behind.
 struct Loaded {
-    scene: Scene,
-    model: RobotModel,
-    skill: crate::motion::GraspSkill,
-    sim: SimParams,
-    plan: PlanParams,
+    resources: BatchResources,
 }
 
 impl Loaded {
     fn new(name: &str, scenes_dir: &Option<PathBuf>) -> anyhow::Result<Self> {
         let scene = load_scene(name, scenes_dir, &None)?;
-        let skill = load_scene_skill(&scene)?;
-        let urdf = scene
-            .resolve(scene.robot_urdf())
-            .with_context(|| format!("robot model {} not found", scene.robot_urdf().as_str()))?;
-        let model = RobotModel::from_file(&urdf)?;
         Ok(Self {
-            scene,
-            model,
-            skill,
-            sim: SimParams::default(),
-            plan: PlanParams::default(),
+            resources: BatchResources::for_scene(scene)?,
         })
     }
 
+    fn scene(&self) -> &Scene {
+        &self.resources.scene
+    }
+
     fn setup(&self) -> BatchSetup<'_> {
-        BatchSetup {
-            scene: &self.scene,
-            model: &self.model,
-            skill: &self.skill,
-            sim: &self.sim,
-            plan: &self.plan,
-        }
+        self.resources.setup()
     }
 
     /// Runs `jobs` behind a progress bar labelled `what`.
@@ -143,7 +127,7 @@ pub fn landscape(args: &LandscapeArgs) -> anyhow::Result<String> {
         reevaluate: args.best,
         seeds: args.seeds,
     };
-    let space = loaded.scene.grasp_space();
+    let space = loaded.scene().grasp_space();
     let trials = loaded.run(&random_jobs(space, &params), args.threads, "random grasps");
     let rewards: Vec<f64> = trials.iter().map(|t| t.reward).collect();
     let best = best_indices(&rewards, params.reevaluate);
@@ -167,7 +151,7 @@ pub fn landscape(args: &LandscapeArgs) -> anyhow::Result<String> {
         bounds: [space.lo(), space.hi()],
         trials,
         reevaluated,
-        cluttered: loaded.scene.clutter().next().is_some(),
+        cluttered: loaded.scene().clutter().next().is_some(),
     };
     let out = args
         .out
@@ -236,7 +220,7 @@ pub fn demonstrated_grasps(args: &DemonstratedGraspsArgs) -> anyhow::Result<Stri
         bail!("--seeds must be at least 1");
     }
     let loaded = Loaded::new(&args.scene, &args.scenes_dir)?;
-    let scene = &loaded.scene;
+    let scene = loaded.scene();
     let space = scene.grasp_space();
     let object = scene.target().name().to_owned();
     let scenes_dir = args

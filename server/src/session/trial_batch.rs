@@ -5,10 +5,13 @@
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
+use anyhow::Context;
+
 use crate::motion::{GraspSkill, PlanParams};
 use crate::robot::{RobotModel, SimParams, SimRobot, TrialOutcome};
 use crate::scene::Scene;
 
+use super::attempt::load_scene_skill;
 use super::command::run_trial;
 
 /// An object that moved less than this during a trial was not moved by it, m (the settled
@@ -120,6 +123,50 @@ pub struct BatchSetup<'a> {
     pub sim: &'a SimParams,
     /// Reactive planning settings.
     pub plan: &'a PlanParams,
+}
+
+/// Everything the batches of one scene run on, loaded once: the scene, its robot model and
+/// demonstrated skill, and the default simulation and planning settings.
+pub struct BatchResources {
+    /// The scene.
+    pub scene: Scene,
+    /// Its robot.
+    pub model: RobotModel,
+    /// The reach-to-grasp skill learned from the scene's demonstration.
+    pub skill: GraspSkill,
+    /// Simulation settings.
+    pub sim: SimParams,
+    /// Reactive planning settings.
+    pub plan: PlanParams,
+}
+
+impl BatchResources {
+    /// Loads the robot model and skill that `scene` names.
+    pub fn for_scene(scene: Scene) -> anyhow::Result<Self> {
+        let skill = load_scene_skill(&scene)?;
+        let urdf = scene
+            .resolve(scene.robot_urdf())
+            .with_context(|| format!("robot model {} not found", scene.robot_urdf().as_str()))?;
+        let model = RobotModel::from_file(&urdf)?;
+        Ok(Self {
+            scene,
+            model,
+            skill,
+            sim: SimParams::default(),
+            plan: PlanParams::default(),
+        })
+    }
+
+    /// The batch setup that borrows these resources.
+    pub fn setup(&self) -> BatchSetup<'_> {
+        BatchSetup {
+            scene: &self.scene,
+            model: &self.model,
+            skill: &self.skill,
+            sim: &self.sim,
+            plan: &self.plan,
+        }
+    }
 }
 
 /// Runs one job on a fresh simulated robot.
