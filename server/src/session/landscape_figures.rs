@@ -2,6 +2,7 @@
 //! two grasp dimensions, drawn with plotters and the embedded font.
 
 use plotters::coord::Shift;
+use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 
 use super::landscape::Landscape;
@@ -106,15 +107,22 @@ pub fn draw_histogram<DB: DrawingBackend>(
                 PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2))
             });
     }
+    draw_legend(&mut chart)?;
+    area.present()?;
+    Ok(())
+}
+
+/// The series labels of either figure, in the upper right corner.
+fn draw_legend<'a, DB: DrawingBackend + 'a>(
+    chart: &mut ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>,
+) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
     chart
         .configure_series_labels()
         .position(SeriesLabelPosition::UpperRight)
         .background_style(WHITE.mix(0.9))
         .border_style(RGBColor(180, 180, 180))
         .label_font(("sans-serif", 14))
-        .draw()?;
-    area.present()?;
-    Ok(())
+        .draw()
 }
 
 /// A colour for a reward in (0, 1]: from light blue through orange to dark red.
@@ -213,13 +221,7 @@ pub fn draw_scatter<DB: DrawingBackend>(
             .label(format!("best re-evaluated ({:.3})", best.mean))
             .legend(|(x, y)| Cross::new((x + 10, y), 6, BLACK.stroke_width(2)));
     }
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperRight)
-        .background_style(WHITE.mix(0.9))
-        .border_style(RGBColor(180, 180, 180))
-        .label_font(("sans-serif", 14))
-        .draw()?;
+    draw_legend(&mut chart)?;
     area.present()?;
     Ok(())
 }
