@@ -12,17 +12,20 @@
 //!          0                        otherwise.
 //! ```
 //!
-//! The default scale, 0.25 rad, is set by what the simulated hand does: the fingers of a firm
-//! grasp settle by about 0.1 rad in total (a few degrees each) as the object's weight comes on,
-//! which scores 0.67; an object slipping in the hand drags the squeezing fingers 0.5 rad or more
-//! (0.14 and less); a grasp that does not move at all scores 1.
+//! The default scale, 0.5 rad, is set by what the simulated hand does (its fingers ratchet: a
+//! stopped finger can close further but not be pushed open, as the BH8's worm gears). Measured
+//! with `grasplab grasp --scene wooden-box` over seeds 1–10: the fingers of a firm grasp close
+//! by 0.1–0.2 rad in total as the object's weight comes on (0.82–0.67), a centred but
+//! off-balance grasp by about 0.3 rad (0.55); among random grasps that lift, objects that slip
+//! or twist in the hand drag the squeezing fingers 0.6–1.4 rad (0.30–0.06). A grasp that does
+//! not move at all scores 1.
 
 use serde::Serialize;
 
 /// Parameters of the reward formula.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct RewardParams {
-    /// Total finger motion that scales the reward down to e⁻¹, rad (default `0.25`).
+    /// Total finger motion that scales the reward down to e⁻¹, rad (default `0.5`).
     pub motion_scale: f64,
     /// Fraction of the commanded lift height the object must rise to count as lifted
     /// (default `0.5`).
@@ -32,7 +35,7 @@ pub struct RewardParams {
 impl Default for RewardParams {
     fn default() -> Self {
         Self {
-            motion_scale: 0.25,
+            motion_scale: 0.5,
             min_rise_fraction: 0.5,
         }
     }

@@ -43,15 +43,9 @@ pub struct SimParams {
     /// A finger within this of its closed limit counts as closed on nothing, rad (default `0.02`).
     pub closed_margin: f64,
     /// After stalling, the target is held this far beyond the stall angle so the motor keeps
-    /// squeezing at its torque limit, rad (default `0.3`).
+    /// squeezing at its torque limit, rad (default `0.3`). A stopped finger cannot be pushed
+    /// open (the worm gear's ratchet, see the trial runner's `Grip`).
     pub squeeze: f64,
-    /// Torque a stalled finger resists being pushed open with, N m (default `8`). The BH8's
-    /// worm gears do not backdrive: once a finger stalls, another finger pushing the object
-    /// cannot open it, while it can still close further if the object slips.
-    pub finger_holding_torque: f64,
-    /// A stopped finger pushed open by more than this from the most closed angle it reached is
-    /// held by its gear, rad (default `0.005`).
-    pub backdrive_tolerance: f64,
     /// Longest closing phase, s (default `2.5`).
     pub close_timeout: f64,
     /// Time after the last finger stalls before the lift starts, s (default `0.2`).
@@ -91,8 +85,6 @@ impl Default for SimParams {
             stall_lag: 0.08,
             closed_margin: 0.02,
             squeeze: 0.3,
-            finger_holding_torque: 8.0,
-            backdrive_tolerance: 0.005,
             close_timeout: 2.5,
             close_settle: 0.2,
             lift_height: 0.12,

@@ -350,29 +350,27 @@ impl RobotBody {
 
     /// Sets the proximal motor targets (rad, clamped to the limits) and the spread target.
     pub fn drive_fingers(&self, physics: &mut PhysicsWorld, proximal: &[f64; 3], spread: f64) {
-        self.drive_fingers_with(physics, proximal, None, spread);
-    }
-
-    /// As [`Self::drive_fingers`], with each proximal motor's torque limit set (N m) when given.
-    pub fn drive_fingers_with(
-        &self,
-        physics: &mut PhysicsWorld,
-        proximal: &[f64; 3],
-        max_torques: Option<&[f64; 3]>,
-        spread: f64,
-    ) {
         let (lo, hi) = self.proximal_limits;
         let (slo, shi) = self.spread_limits;
         let mb = self.multibody_mut(physics);
-        for (f, (joint, target)) in self.proximal.iter().zip(proximal).enumerate() {
-            if let Some(torques) = max_torques {
-                let data = &mut mb.link_mut(joint.link).expect("link").joint.data;
-                data.set_motor_max_force(JointAxis::AngX, torques[f] as Real);
-            }
+        for (joint, target) in self.proximal.iter().zip(proximal) {
             // A target a little past the closed limit lets a finger there keep squeezing.
             retarget(mb, *joint, target.clamp(lo, hi + 0.5), 0.0);
         }
         retarget(mb, self.spread[0], spread.clamp(slo, shi), 0.0);
+    }
+
+    /// Sets how far each proximal joint may open: its lower limit becomes `floors[f]` (rad,
+    /// clamped to the joint's range) where given, the joint's own lower limit otherwise. This is
+    /// the BH8's worm gear: a stopped finger cannot be pushed open, only closed further.
+    pub fn set_proximal_floors(&self, physics: &mut PhysicsWorld, floors: &[Option<f64>; 3]) {
+        let (lo, hi) = self.proximal_limits;
+        let mb = self.multibody_mut(physics);
+        for (joint, floor) in self.proximal.iter().zip(floors) {
+            let floor = floor.map_or(lo, |f| f.clamp(lo, hi));
+            let data = &mut mb.link_mut(joint.link).expect("link").joint.data;
+            data.set_limits(JointAxis::AngX, [floor as Real, hi as Real]);
+        }
     }
 
     /// The proximal angle range, rad.

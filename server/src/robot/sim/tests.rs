@@ -64,8 +64,9 @@ fn a_grasp_beside_the_object_scores_zero() {
     let scene = scene("wooden-box");
     let skill = load_scene_skill(&scene).unwrap();
     let robot = SimRobot::new(scene, SimParams::default(), 1).unwrap();
-    // 12 cm beside the box along x, at table height: the fingers close on nothing.
-    let outcome = trial(&robot, &skill, [0.12, 0.09, 0.1, 0.0, 0.0, 0.0]);
+    // The grasp bounds' corner, palm highest: beside the lid's corner, the fingers close on
+    // nothing.
+    let outcome = trial(&robot, &skill, [0.10, 0.08, 0.19, 0.0, 0.0, 0.0]);
     assert_eq!(outcome.reward, 0.0, "{:?}", outcome.lift);
     assert!(outcome.lift.object_rise.abs() < 0.01);
 }

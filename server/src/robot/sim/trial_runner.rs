@@ -543,38 +543,37 @@ struct Grip {
     done: [bool; 3],
     /// Whether each finger stalled on contact.
     stalled: [bool; 3],
+    /// The most closed angle each stopped finger has reached, rad: its gear's ratchet.
     most_closed: [Option<f64>; 3],
 }
 
 impl Grip {
-    /// Motor targets and torque limits for fingers at `angles`.
-    fn command(&mut self, angles: &[f64; 3], params: &SimParams) -> ([f64; 3], [f64; 3]) {
+    /// Motor targets for fingers at `angles`, and how far each may open (the ratchets).
+    ///
+    /// The BH8's worm gears do not backdrive: once a finger has stopped, another finger pushing
+    /// the object against it cannot open it, while its motor keeps squeezing at the torque limit
+    /// and closes it further if the object slips. A motor that merely held its angle would
+    /// yield by stiffness × deflection (30 N m/rad lets two fingers push the third open by
+    /// 0.1 rad), and that yield, not the grasp, would decide the reward.
+    fn command(&mut self, angles: &[f64; 3], params: &SimParams) -> ([f64; 3], [Option<f64>; 3]) {
         let mut t = self.targets;
-        let mut torques = [params.finger_max_torque; 3];
         for f in 0..3 {
             if !self.done[f] {
                 continue;
             }
             let held = self.most_closed[f].get_or_insert(angles[f]);
             *held = held.max(angles[f]);
-            if angles[f] < *held - params.backdrive_tolerance {
-                // Pushed open: the gear holds.
-                t[f] = *held;
-                torques[f] = params.finger_holding_torque;
-            } else {
-                t[f] = *held + params.squeeze;
-            }
+            t[f] = *held + params.squeeze;
         }
-        (t, torques)
+        (t, self.most_closed)
     }
 
     /// Commands the fingers of `world` as [`Grip::command`] says.
     fn drive(&mut self, world: &mut SimWorld, params: &SimParams, spread: f64) {
         let angles = world.robot.proximal_angles(&world.physics);
-        let (t, torques) = self.command(&angles, params);
-        world
-            .robot
-            .drive_fingers_with(&mut world.physics, &t, Some(&torques), spread);
+        let (t, floors) = self.command(&angles, params);
+        world.robot.set_proximal_floors(&mut world.physics, &floors);
+        world.robot.drive_fingers(&mut world.physics, &t, spread);
     }
 }
 
