@@ -340,7 +340,7 @@ mod tests {
                 "cameras[0].fov: must lie in (0, π)",
             ),
             (
-                text.replace("hi = [0.12,", "hi = [-0.3,"),
+                text.replace("hi = [-0.04,", "hi = [-0.3,"),
                 "grasp.hi[0]: must exceed grasp.lo[0]",
             ),
             (

@@ -299,7 +299,7 @@ mod tests {
             &skill,
             &observation,
             &robot.world_from_hand_rest(),
-            &[0.0, 0.0, 0.12, 0.0, 0.0, 0.0],
+            &[-0.13, -0.025, 0.06, 0.0, 0.0, 0.0],
             &PlanParams::default(),
         )
         .unwrap();
