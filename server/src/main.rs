@@ -1,5 +1,7 @@
 //! The `grasplab` command: runs the lab server, benchmarks and figure generators.
 
+mod cli;
+
 use anyhow::Context;
 use clap::{Parser, Subcommand};
 use grasplab::http::{AppState, app};
@@ -42,7 +44,9 @@ enum Command {
         command: DemonstrationCommand,
     },
     /// Run one simulated grasp trial and print its result.
-    Grasp(grasplab::session::command::GraspArgs),
+    Grasp(cli::grasp::GraspArgs),
+    /// Run a headless grasp session: the learner picks grasps, the simulated robot tries them.
+    Run(cli::run::RunArgs),
     /// Run a benchmark.
     Bench {
         #[command(subcommand)]
@@ -76,9 +80,9 @@ enum DemonstrationCommand {
 #[derive(Debug, Subcommand)]
 enum Bench {
     /// The continuum-armed bandit benchmark of Section 4.1 (Table 1 and Figure 8).
-    Bandits(grasplab::bandit::command::BanditBenchArgs),
+    Bandits(cli::bench_bandits::BanditBenchArgs),
     /// Simulated trials of a scene's demonstrated grasps: simulated against wall time.
-    Sim(grasplab::session::command::SimBenchArgs),
+    Sim(cli::bench_sim::SimBenchArgs),
     /// A scene's reward landscape: uniform random grasps, the best re-run over seeds.
     Landscape(grasplab::session::task_command::LandscapeArgs),
 }
@@ -133,17 +137,21 @@ fn main() -> anyhow::Result<()> {
         Command::Bench {
             which: Bench::Bandits(args),
         } => {
-            print!("{}", grasplab::bandit::command::run(&args)?);
+            print!("{}", cli::bench_bandits::run(&args)?);
             Ok(())
         }
         Command::Bench {
             which: Bench::Sim(args),
         } => {
-            print!("{}", grasplab::session::command::bench(&args)?);
+            print!("{}", cli::bench_sim::bench(&args)?);
             Ok(())
         }
         Command::Grasp(args) => {
-            print!("{}", grasplab::session::command::grasp(&args)?);
+            print!("{}", cli::grasp::grasp(&args)?);
+            Ok(())
+        }
+        Command::Run(args) => {
+            print!("{}", cli::run::run(&args)?);
             Ok(())
         }
     }
@@ -159,7 +167,12 @@ fn serve(addr: SocketAddr, data_dir: PathBuf, scenes_dir: Option<PathBuf>) -> an
         SceneLibrary::new(scenes_dir, Some(&data_dir)),
     )
     .map_err(|e| anyhow::anyhow!("loading the stored learners and demonstrations: {e}"))?;
-    tracing::info!(learners = state.learners.len(), data_dir = %data_dir.display(), "state loaded");
+    tracing::info!(
+        learners = state.learners.len(),
+        sessions = state.sessions.len(),
+        data_dir = %data_dir.display(),
+        "state loaded"
+    );
     let runtime = tokio::runtime::Runtime::new().context("starting the async runtime")?;
     runtime.block_on(async move {
         let listener = tokio::net::TcpListener::bind(addr)

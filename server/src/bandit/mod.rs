@@ -26,7 +26,6 @@
 pub mod bumps;
 pub mod cab1;
 pub mod cgb;
-pub mod command;
 pub mod figure;
 pub mod gp_ucb;
 pub mod grid;

@@ -1,6 +1,7 @@
 //! The one API error type: a status and a stable JSON body `{"error": code, "message": ...}`.
 
 use crate::lab::LabError;
+use crate::session::SessionError;
 use axum::Json;
 use axum::http::StatusCode;
 use axum::response::{IntoResponse, Response};
@@ -75,6 +76,24 @@ impl From<LabError> for ApiError {
             LabError::NotFound(_) => Self::new(StatusCode::NOT_FOUND, "not_found", e.to_string()),
             LabError::Invalid(inner) => Self::invalid(inner.to_string()),
             LabError::Store(inner) => Self::internal(&inner),
+        }
+    }
+}
+
+impl From<SessionError> for ApiError {
+    fn from(e: SessionError) -> Self {
+        match e {
+            SessionError::NotFound(m) => Self::new(StatusCode::NOT_FOUND, "not_found", m),
+            SessionError::Invalid(m) => Self::invalid(m),
+            SessionError::Busy(m) => Self::new(StatusCode::CONFLICT, "conflict", m),
+            SessionError::Trial(m) => Self::new(
+                StatusCode::INTERNAL_SERVER_ERROR,
+                "trial_failed",
+                format!("the trial could not run, nothing was committed: {m}"),
+            ),
+            SessionError::Lab(inner) => inner.into(),
+            SessionError::Store(inner) => Self::internal(&inner),
+            SessionError::Setup(m) => Self::internal(&m),
         }
     }
 }

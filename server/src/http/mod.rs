@@ -10,6 +10,7 @@ mod json;
 mod learners;
 mod motions;
 mod scenes;
+mod sessions;
 #[cfg(test)]
 mod test_support;
 
@@ -17,6 +18,7 @@ pub use error::{ApiError, ErrorBody};
 
 use crate::lab::{Demonstrations, Learners};
 use crate::scene::SceneLibrary;
+use crate::session::{BackendFactory, RobotFactory, Sessions};
 use axum::Router;
 use axum::extract::DefaultBodyLimit;
 use std::sync::Arc;
@@ -39,19 +41,40 @@ pub struct AppState {
     pub started: Instant,
     /// Shipped and uploaded scenes.
     pub scenes: Arc<SceneLibrary>,
+    /// The grasp sessions.
+    pub sessions: Arc<Sessions>,
 }
 
 impl AppState {
-    /// Loads every hosted learner and demonstration from `store`, with `scenes` to serve.
+    /// Loads every hosted learner, demonstration and session from `store`, with `scenes` to
+    /// serve; sessions get their robots from the real backends.
     pub fn load(
         store: Arc<crate::store::Store>,
         scenes: SceneLibrary,
     ) -> Result<Self, Box<dyn std::error::Error + Send + Sync>> {
+        Self::load_with_factory(store, scenes, Arc::new(BackendFactory::default()))
+    }
+
+    /// Like [`load`](Self::load), with the sessions' robots from `factory`.
+    pub fn load_with_factory(
+        store: Arc<crate::store::Store>,
+        scenes: SceneLibrary,
+        factory: Arc<dyn RobotFactory>,
+    ) -> Result<Self, Box<dyn std::error::Error + Send + Sync>> {
+        let learners = Arc::new(Learners::load(store.clone())?);
+        let scenes = Arc::new(scenes);
+        let sessions = Arc::new(Sessions::load(
+            store.clone(),
+            learners.clone(),
+            scenes.clone(),
+            factory,
+        )?);
         Ok(Self {
-            learners: Arc::new(Learners::load(store.clone())?),
+            learners,
             demonstrations: Arc::new(Demonstrations::load(store)?),
             started: Instant::now(),
-            scenes: Arc::new(scenes),
+            scenes,
+            sessions,
         })
     }
 }
@@ -80,6 +103,14 @@ fn routes() -> OpenApiRouter<AppState> {
         ))
         .routes(routes!(demonstrations::get_demonstration))
         .routes(routes!(motions::plan_motion))
+        .routes(routes!(sessions::create_session, sessions::list_sessions))
+        .routes(routes!(sessions::get_session, sessions::delete_session))
+        .routes(routes!(sessions::run_trial, sessions::list_trials))
+        .routes(routes!(sessions::get_trial))
+        .routes(routes!(sessions::start_run))
+        .routes(routes!(sessions::get_run))
+        .routes(routes!(sessions::stop_run))
+        .routes(routes!(sessions::events))
 }
 
 /// The OpenAPI document of every route.
@@ -163,7 +194,7 @@ mod tests {
     }
 
     #[tokio::test]
-    async fn openapi_lists_every_learner_route() {
+    async fn openapi_lists_every_learner_and_session_route() {
         let (app, _) = test_app();
         let (s, v) = send(&app, "GET", "/api/openapi.json", "").await;
         assert_eq!(s, StatusCode::OK);
@@ -175,6 +206,14 @@ mod tests {
             "/api/learners/{id}/ask",
             "/api/learners/{id}/tell",
             "/api/learners/{id}/merit",
+            "/api/sessions",
+            "/api/sessions/{id}",
+            "/api/sessions/{id}/trials",
+            "/api/sessions/{id}/trials/{n}",
+            "/api/sessions/{id}/runs",
+            "/api/sessions/{id}/runs/{run}",
+            "/api/sessions/{id}/runs/{run}/stop",
+            "/api/sessions/{id}/events",
         ] {
             assert!(paths.contains_key(p), "missing {p}");
         }

@@ -1,10 +1,11 @@
-//! The lab: the learners (and, later, controllers and robot sessions) the server hosts.
+//! The lab: the learners and demonstrations the server hosts. A grasp session's learner is one
+//! of these learners, told through the same commit-first path as a REST tell.
 //!
 //! Each change is committed to the store before it touches the in-memory state, so an answer
 //! the caller receives always describes durable data.
 
 mod demonstrations;
-mod id;
+pub(crate) mod id;
 mod learners;
 
 pub use demonstrations::{

@@ -29,6 +29,45 @@ const MIGRATIONS: &[&str] = &[
         format      TEXT NOT NULL CHECK (format IN ('csv', 'json', 'c3d')),
         content     BLOB NOT NULL
     );",
+    // 3: grasp sessions, their background runs, their trials, and each trial's trajectories
+    // apart from the trial list.
+    "CREATE TABLE sessions (
+        id          TEXT PRIMARY KEY,
+        created_at  TEXT NOT NULL,
+        scene       TEXT NOT NULL,
+        backend     TEXT NOT NULL,
+        seed        INTEGER NOT NULL,
+        learner_id  TEXT NOT NULL,
+        settings    TEXT NOT NULL
+    );
+    CREATE TABLE session_runs (
+        id          TEXT PRIMARY KEY,
+        session_id  TEXT NOT NULL REFERENCES sessions(id) ON DELETE CASCADE,
+        requested   INTEGER NOT NULL,
+        state       TEXT NOT NULL
+                    CHECK (state IN ('running', 'finished', 'stopped', 'interrupted', 'failed')),
+        started_at  TEXT NOT NULL,
+        ended_at    TEXT,
+        error       TEXT
+    );
+    CREATE TABLE session_trials (
+        session_id  TEXT NOT NULL REFERENCES sessions(id) ON DELETE CASCADE,
+        n           INTEGER NOT NULL,
+        run_id      TEXT,
+        reward      REAL NOT NULL,
+        created_at  TEXT NOT NULL,
+        summary     TEXT NOT NULL,
+        PRIMARY KEY (session_id, n)
+    );
+    CREATE INDEX session_trials_run ON session_trials(run_id);
+    CREATE TABLE trial_trajectories (
+        session_id  TEXT NOT NULL,
+        n           INTEGER NOT NULL,
+        encoding    TEXT NOT NULL,
+        content     BLOB NOT NULL,
+        PRIMARY KEY (session_id, n),
+        FOREIGN KEY (session_id, n) REFERENCES session_trials(session_id, n) ON DELETE CASCADE
+    );",
 ];
 
 /// Newest schema version this build knows.

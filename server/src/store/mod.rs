@@ -1,4 +1,5 @@
-//! Durable state in an embedded SQLite database: learners and their observations.
+//! Durable state in an embedded SQLite database: learners and their observations,
+//! demonstrations, grasp sessions with their runs and trials.
 //!
 //! Every write is one transaction, committed (WAL, `synchronous = FULL`) before the call
 //! returns, so whatever the server acknowledged survives a kill at any moment.
@@ -6,9 +7,11 @@
 mod demonstrations;
 mod learners;
 mod migrations;
+mod sessions;
 
 pub use demonstrations::DemonstrationRecord;
 pub use learners::{LearnerRecord, ObservationRecord, ObservationSource, now_rfc3339};
+pub use sessions::{RunRecord, SessionRecord, TrialRow};
 
 use std::path::Path;
 use std::sync::{Mutex, MutexGuard};

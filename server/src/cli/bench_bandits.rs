@@ -6,9 +6,8 @@ use std::time::Instant;
 
 use indicatif::{ProgressBar, ProgressStyle};
 
-use super::harness::{self, BenchmarkParams};
-use super::output;
-use super::summary;
+use grasplab::bandit::harness::{self, BenchmarkParams};
+use grasplab::bandit::{output, summary};
 
 /// Options of `grasplab bench bandits`.
 #[derive(Debug, Clone, clap::Args)]

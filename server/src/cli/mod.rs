@@ -1,0 +1,7 @@
+//! The commands of the `grasplab` binary beyond `serve`: each parses its options, calls the
+//! library and returns what to print.
+
+pub mod bench_bandits;
+pub mod bench_sim;
+pub mod grasp;
+pub mod run;

@@ -1,0 +1,617 @@
+//! The session routes: create, list, inspect and delete sessions; run one trial or a background
+//! run; page through trials; watch a session's events over a WebSocket.
+
+use std::time::Duration;
+
+use axum::Json;
+use axum::extract::ws::{CloseFrame, Message, WebSocket, WebSocketUpgrade};
+use axum::extract::{Path, State};
+use axum::http::StatusCode;
+use axum::response::Response;
+use serde::{Deserialize, Serialize};
+use tokio::sync::broadcast;
+use utoipa::ToSchema;
+
+use super::AppState;
+use super::error::{ApiError, ErrorBody};
+use super::json::{ApiJson, ApiQuery};
+use crate::session::{
+    Backend, LearnerOptions, RunId, RunView, SessionEvent, SessionId, SessionSettings, SessionSpec,
+    SessionView, TrialRecord, TrialTrajectories,
+};
+
+/// Most trials one page lists.
+const MAX_PAGE: u32 = 1000;
+
+/// How long one event frame may take to send before the client counts as gone, s.
+const SEND_TIMEOUT: Duration = Duration::from_secs(5);
+
+/// Overrides of the session learner's GP.
+#[derive(Debug, Default, Deserialize, Serialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct SessionLearnerIn {
+    /// Prior standard deviation σ_a of the reward (default 0.75).
+    pub signal_std: Option<f64>,
+    /// Observation noise standard deviation σ_s (default 0.1).
+    pub noise_std: Option<f64>,
+    /// Kernel width per grasp parameter `[x, y, z, rx, ry, rz]`, m and rad (default: fitted to
+    /// the demonstrated grasps by marginal likelihood, or 15 % of each range without them).
+    pub kernel_widths: Option<Vec<f64>>,
+}
+
+/// Body of `POST /api/sessions`.
+#[derive(Debug, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct CreateSessionRequest {
+    /// The scene (a shipped or uploaded scene name).
+    pub scene: String,
+    /// The robot backend: `sim` (default `sim`).
+    pub backend: Option<String>,
+    /// Seed of the trials' object placements and sensor noise, 0 to 2^63 − 1 (default 1).
+    pub seed: Option<u64>,
+    /// Learner overrides.
+    pub learner: Option<SessionLearnerIn>,
+    /// Use the scene's demonstrated grasps as the learner's prior data (default true).
+    pub use_demonstrations: Option<bool>,
+}
+
+/// A background run's progress.
+#[derive(Debug, Serialize, ToSchema)]
+pub struct RunOut {
+    /// The run's id.
+    pub id: String,
+    /// Trials asked for.
+    pub requested: u32,
+    /// Trials committed.
+    pub completed: u32,
+    /// `running`, `finished`, `stopped`, `interrupted` (the server died during it) or `failed`.
+    pub state: String,
+    /// Whether a stop was requested (the run ends after its current trial).
+    pub stop_requested: bool,
+    /// Start time (RFC 3339 UTC).
+    pub started_at: String,
+    /// End time (RFC 3339 UTC).
+    pub ended_at: Option<String>,
+    /// Why it failed.
+    pub error: Option<String>,
+}
+
+/// A session.
+#[derive(Debug, Serialize, ToSchema)]
+pub struct SessionOut {
+    /// The session's id.
+    pub id: String,
+    /// Creation time (RFC 3339 UTC).
+    pub created_at: String,
+    /// The scene.
+    pub scene: String,
+    /// The robot backend.
+    pub backend: String,
+    /// The seed.
+    pub seed: u64,
+    /// The hosted learner (`GET /api/learners/{learner_id}`).
+    pub learner_id: String,
+    /// Whether the scene's demonstrated grasps are prior data.
+    pub use_demonstrations: bool,
+    /// The learner overrides given.
+    pub learner: SessionLearnerIn,
+    /// Committed trials.
+    pub trials: u32,
+    /// The active run, if any.
+    pub active_run: Option<String>,
+    /// Every run, oldest first.
+    pub runs: Vec<RunOut>,
+}
+
+/// Body of `POST /api/sessions/{id}/runs`.
+#[derive(Debug, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct StartRunRequest {
+    /// Trials to run, 1 to 10000.
+    pub trials: u32,
+}
+
+/// Wall-clock times of a trial's steps, s, and its trial time.
+#[derive(Debug, Serialize, ToSchema)]
+pub struct TimingsOut {
+    /// The learner's mode search.
+    pub ask: f64,
+    /// Observing the scene.
+    pub observe: f64,
+    /// Planning the reactive and unreactive approaches.
+    pub plan: f64,
+    /// The robot's execution.
+    pub execute: f64,
+    /// Telling the learner.
+    pub commit: f64,
+    /// The whole trial.
+    pub total: f64,
+    /// Simulated trial time.
+    pub trial_time: f64,
+}
+
+/// One committed trial, without trajectories.
+#[derive(Debug, Serialize, ToSchema)]
+pub struct TrialOut {
+    /// Number in the session, from 1.
+    pub n: u32,
+    /// The run it belonged to.
+    pub run: Option<String>,
+    /// Placement and sensor seed.
+    pub seed: u64,
+    /// The grasp `[x, y, z, rx, ry, rz]`, object frame (m, rad).
+    pub grasp: [f64; 6],
+    /// μ at selection.
+    pub mean: f64,
+    /// σ at selection.
+    pub std: f64,
+    /// Merit μ + σ at selection.
+    pub merit: f64,
+    /// μ / M at selection.
+    pub exploitation: f64,
+    /// The convergence criterion held at selection.
+    pub converged: bool,
+    /// Distinct maxima of the merit found at selection.
+    pub maxima: usize,
+    /// Reward in [0, 1].
+    pub reward: f64,
+    /// Lifted and held.
+    pub lifted: bool,
+    /// How far the object rose, m.
+    pub object_rise: f64,
+    /// In the hand at the end.
+    pub held_at_end: bool,
+    /// Dropped during lift or hold.
+    pub dropped: bool,
+    /// The reach stopped before grasping.
+    pub aborted: bool,
+    /// Robot–clutter contacts during the reactive reach.
+    pub clutter_contacts: usize,
+    /// Clutter objects touched.
+    pub clutter_objects: Vec<String>,
+    /// Whether the approach without detractors and preshaping would have hit clutter.
+    pub reverse_check_hit: Option<bool>,
+    /// Fraction of the object model the pose estimate explained.
+    pub pose_support: f64,
+    /// The learner observation this trial told.
+    pub observation_seq: i64,
+    /// Timings.
+    pub timings: TimingsOut,
+    /// Commit time (RFC 3339 UTC).
+    pub created_at: String,
+}
+
+/// One trial with its trajectories.
+#[derive(Debug, Serialize, ToSchema)]
+pub struct TrialDetailOut {
+    /// The summary.
+    #[serde(flatten)]
+    pub trial: TrialOut,
+    /// Planned (`planned`, `unreactive`) and executed hand paths: times (s), palm positions in
+    /// the world (m), palm orientations `[w, x, y, z]`, finger angles (rad); the executed
+    /// samples' phases and object positions. The stored trajectory record, as promised.
+    #[schema(value_type = Object)]
+    pub trajectories: TrialTrajectories,
+}
+
+/// A page of trials.
+#[derive(Debug, Serialize, ToSchema)]
+pub struct TrialPage {
+    /// Committed trials in the session.
+    pub total: u32,
+    /// Trials skipped.
+    pub offset: u32,
+    /// Page size asked for.
+    pub limit: u32,
+    /// The trials, in order.
+    pub trials: Vec<TrialOut>,
+}
+
+/// Paging of the trial list.
+#[derive(Debug, Deserialize, utoipa::IntoParams)]
+#[into_params(parameter_in = Query)]
+#[serde(deny_unknown_fields)]
+pub struct TrialsQuery {
+    /// Trials to skip (default 0).
+    pub offset: Option<u32>,
+    /// Page size, 1 to 1000 (default 100).
+    pub limit: Option<u32>,
+}
+
+fn run_out(r: &RunView) -> RunOut {
+    RunOut {
+        id: r.id.to_string(),
+        requested: r.requested,
+        completed: r.completed,
+        state: r.state.as_str().into(),
+        stop_requested: r.stop_requested,
+        started_at: r.started_at.clone(),
+        ended_at: r.ended_at.clone(),
+        error: r.error.clone(),
+    }
+}
+
+fn session_out(v: &SessionView) -> SessionOut {
+    let l = &v.settings.learner;
+    SessionOut {
+        id: v.id.to_string(),
+        created_at: v.created_at.clone(),
+        scene: v.scene.clone(),
+        backend: v.backend.as_str().into(),
+        seed: v.seed,
+        learner_id: v.learner.to_string(),
+        use_demonstrations: v.settings.use_demonstrations,
+        learner: SessionLearnerIn {
+            signal_std: l.signal_std,
+            noise_std: l.noise_std,
+            kernel_widths: l.kernel_widths.clone(),
+        },
+        trials: v.trials,
+        active_run: v.active_run.as_ref().map(|r| r.to_string()),
+        runs: v.runs.iter().map(run_out).collect(),
+    }
+}
+
+fn trial_out(t: &TrialRecord) -> TrialOut {
+    let s = &t.selection;
+    let tm = &t.timings;
+    TrialOut {
+        n: t.n,
+        run: t.run.clone(),
+        seed: t.seed,
+        grasp: t.grasp,
+        mean: s.mean,
+        std: s.std,
+        merit: s.merit,
+        exploitation: s.exploitation,
+        converged: s.converged,
+        maxima: s.maxima,
+        reward: t.reward,
+        lifted: t.lifted,
+        object_rise: t.object_rise,
+        held_at_end: t.held_at_end,
+        dropped: t.dropped,
+        aborted: t.aborted,
+        clutter_contacts: t.clutter_contacts,
+        clutter_objects: t.clutter_objects.clone(),
+        reverse_check_hit: t.reverse_check_hit,
+        pose_support: t.pose_support,
+        observation_seq: t.observation_seq,
+        timings: TimingsOut {
+            ask: tm.ask,
+            observe: tm.observe,
+            plan: tm.plan,
+            execute: tm.execute,
+            commit: tm.commit,
+            total: tm.total,
+            trial_time: tm.trial_time,
+        },
+        created_at: t.created_at.clone(),
+    }
+}
+
+/// Create a session: a scene, a robot of its own and a hosted learner (the scene's grasp space
+/// as bounds, its demonstrated grasps as prior data).
+#[utoipa::path(post, path = "/api/sessions", tag = "sessions", request_body = CreateSessionRequest,
+    responses((status = 201, description = "Created", body = SessionOut),
+              (status = 400, description = "Unreadable body", body = ErrorBody),
+              (status = 422, description = "A value is not acceptable", body = ErrorBody)))]
+pub async fn create_session(
+    State(state): State<AppState>,
+    ApiJson(req): ApiJson<CreateSessionRequest>,
+) -> Result<(StatusCode, Json<SessionOut>), ApiError> {
+    let backend_name = req.backend.as_deref().unwrap_or("sim");
+    let backend = Backend::parse(backend_name).ok_or_else(|| {
+        ApiError::invalid(format!(
+            "backend: {backend_name:?} is not a backend (known: \"sim\")"
+        ))
+    })?;
+    let learner = req.learner.unwrap_or_default();
+    let spec = SessionSpec {
+        scene: req.scene,
+        backend,
+        seed: req.seed.unwrap_or(1),
+        settings: SessionSettings {
+            learner: LearnerOptions {
+                signal_std: learner.signal_std,
+                noise_std: learner.noise_std,
+                kernel_widths: learner.kernel_widths,
+            },
+            use_demonstrations: req.use_demonstrations.unwrap_or(true),
+        },
+    };
+    let sessions = state.sessions.clone();
+    let session = tokio::task::spawn_blocking(move || sessions.create(spec)).await??;
+    Ok((StatusCode::CREATED, Json(session_out(&session.view()))))
+}
+
+/// List the sessions.
+#[utoipa::path(get, path = "/api/sessions", tag = "sessions",
+    responses((status = 200, description = "Every session, oldest first", body = Vec<SessionOut>)))]
+pub async fn list_sessions(State(state): State<AppState>) -> Json<Vec<SessionOut>> {
+    Json(state.sessions.list().iter().map(session_out).collect())
+}
+
+/// One session with its runs.
+#[utoipa::path(get, path = "/api/sessions/{id}", tag = "sessions",
+    params(("id" = String, Path, description = "Session id")),
+    responses((status = 200, body = SessionOut), (status = 404, body = ErrorBody)))]
+pub async fn get_session(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+) -> Result<Json<SessionOut>, ApiError> {
+    let id = SessionId::parse(&id)?;
+    Ok(Json(session_out(&state.sessions.get(&id)?.view())))
+}
+
+/// Delete an idle session with its runs, trials and learner.
+#[utoipa::path(delete, path = "/api/sessions/{id}", tag = "sessions",
+    params(("id" = String, Path, description = "Session id")),
+    responses((status = 204, description = "Deleted"), (status = 404, body = ErrorBody),
+              (status = 409, description = "A run or trial is active", body = ErrorBody)))]
+pub async fn delete_session(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+) -> Result<StatusCode, ApiError> {
+    let id = SessionId::parse(&id)?;
+    let sessions = state.sessions.clone();
+    tokio::task::spawn_blocking(move || sessions.delete(&id)).await??;
+    Ok(StatusCode::NO_CONTENT)
+}
+
+/// Run one trial (ask → observe → plan → execute → tell → commit) and return it once committed.
+#[utoipa::path(post, path = "/api/sessions/{id}/trials", tag = "sessions",
+    params(("id" = String, Path, description = "Session id")),
+    responses((status = 201, body = TrialOut), (status = 404, body = ErrorBody),
+              (status = 409, description = "A run is active", body = ErrorBody),
+              (status = 500, description = "The trial could not run; nothing was committed", body = ErrorBody)))]
+pub async fn run_trial(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+) -> Result<(StatusCode, Json<TrialOut>), ApiError> {
+    let id = SessionId::parse(&id)?;
+    let session = state.sessions.get(&id)?;
+    let trial = tokio::task::spawn_blocking(move || session.run_one()).await??;
+    Ok((StatusCode::CREATED, Json(trial_out(&trial))))
+}
+
+/// A page of committed trials (summaries, no trajectories).
+#[utoipa::path(get, path = "/api/sessions/{id}/trials", tag = "sessions",
+    params(("id" = String, Path, description = "Session id"), TrialsQuery),
+    responses((status = 200, body = TrialPage), (status = 404, body = ErrorBody),
+              (status = 422, body = ErrorBody)))]
+pub async fn list_trials(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+    ApiQuery(q): ApiQuery<TrialsQuery>,
+) -> Result<Json<TrialPage>, ApiError> {
+    let id = SessionId::parse(&id)?;
+    let offset = q.offset.unwrap_or(0);
+    let limit = q.limit.unwrap_or(100);
+    if !(1..=MAX_PAGE).contains(&limit) {
+        return Err(ApiError::invalid(format!(
+            "limit: {limit} is not between 1 and {MAX_PAGE}"
+        )));
+    }
+    let session = state.sessions.get(&id)?;
+    let (total, trials) = tokio::task::spawn_blocking(move || {
+        let trials = session.trials(offset, limit)?;
+        Ok::<_, crate::session::SessionError>((session.view().trials, trials))
+    })
+    .await??;
+    Ok(Json(TrialPage {
+        total,
+        offset,
+        limit,
+        trials: trials.iter().map(trial_out).collect(),
+    }))
+}
+
+/// One committed trial with its planned and executed trajectories.
+#[utoipa::path(get, path = "/api/sessions/{id}/trials/{n}", tag = "sessions",
+    params(("id" = String, Path, description = "Session id"),
+           ("n" = u32, Path, description = "Trial number, from 1")),
+    responses((status = 200, body = TrialDetailOut), (status = 404, body = ErrorBody)))]
+pub async fn get_trial(
+    State(state): State<AppState>,
+    Path((id, n)): Path<(String, String)>,
+) -> Result<Json<TrialDetailOut>, ApiError> {
+    let id = SessionId::parse(&id)?;
+    let n: u32 = n.parse().map_err(|_| {
+        ApiError::new(
+            StatusCode::NOT_FOUND,
+            "not_found",
+            format!("trial {n:?} is not a trial number"),
+        )
+    })?;
+    let session = state.sessions.get(&id)?;
+    let (trial, trajectories) =
+        tokio::task::spawn_blocking(move || session.trial_detail(n)).await??;
+    Ok(Json(TrialDetailOut {
+        trial: trial_out(&trial),
+        trajectories,
+    }))
+}
+
+/// Start a background run of trials on a thread of its own (one run per session at a time).
+#[utoipa::path(post, path = "/api/sessions/{id}/runs", tag = "sessions",
+    params(("id" = String, Path, description = "Session id")),
+    request_body = StartRunRequest,
+    responses((status = 202, description = "Started", body = RunOut), (status = 404, body = ErrorBody),
+              (status = 409, description = "A run is active already", body = ErrorBody),
+              (status = 422, body = ErrorBody)))]
+pub async fn start_run(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+    ApiJson(req): ApiJson<StartRunRequest>,
+) -> Result<(StatusCode, Json<RunOut>), ApiError> {
+    let id = SessionId::parse(&id)?;
+    let session = state.sessions.get(&id)?;
+    let run = tokio::task::spawn_blocking(move || session.start_run(req.trials)).await??;
+    Ok((StatusCode::ACCEPTED, Json(run_out(&run))))
+}
+
+/// A run's progress.
+#[utoipa::path(get, path = "/api/sessions/{id}/runs/{run}", tag = "sessions",
+    params(("id" = String, Path, description = "Session id"), ("run" = String, Path, description = "Run id")),
+    responses((status = 200, body = RunOut), (status = 404, body = ErrorBody)))]
+pub async fn get_run(
+    State(state): State<AppState>,
+    Path((id, run)): Path<(String, String)>,
+) -> Result<Json<RunOut>, ApiError> {
+    let id = SessionId::parse(&id)?;
+    let run = RunId::parse(&run)?;
+    Ok(Json(run_out(&state.sessions.get(&id)?.run(&run)?)))
+}
+
+/// Stop a run after its current trial (an ended run is returned as it is).
+#[utoipa::path(post, path = "/api/sessions/{id}/runs/{run}/stop", tag = "sessions",
+    params(("id" = String, Path, description = "Session id"), ("run" = String, Path, description = "Run id")),
+    responses((status = 200, body = RunOut), (status = 404, body = ErrorBody)))]
+pub async fn stop_run(
+    State(state): State<AppState>,
+    Path((id, run)): Path<(String, String)>,
+) -> Result<Json<RunOut>, ApiError> {
+    let id = SessionId::parse(&id)?;
+    let run = RunId::parse(&run)?;
+    Ok(Json(run_out(&state.sessions.get(&id)?.stop_run(&run)?)))
+}
+
+/// The session's events as a WebSocket of JSON text frames, each an object with a `type`:
+/// `trial_started` {session, n, run}, `trial_finished` {session, trial: the trial summary},
+/// `trial_failed` {session, n, error}, `learner_updated` {session, learner, observations,
+/// best_mean}, `run_progress` {session, run, completed, requested, state}, `session_state`
+/// {session, state}. No trajectories. A client that falls 256 events behind, or takes over 5 s
+/// to take one frame, is closed (code 1008); the session never waits for it.
+#[utoipa::path(get, path = "/api/sessions/{id}/events", tag = "sessions",
+    params(("id" = String, Path, description = "Session id")),
+    responses((status = 101, description = "Switching to the WebSocket protocol"),
+              (status = 404, body = ErrorBody)))]
+pub async fn events(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+    ws: WebSocketUpgrade,
+) -> Result<Response, ApiError> {
+    let id = SessionId::parse(&id)?;
+    let receiver = state.sessions.get(&id)?.subscribe();
+    Ok(ws.on_upgrade(move |socket| forward_events(socket, receiver)))
+}
+
+async fn forward_events(mut socket: WebSocket, mut events: broadcast::Receiver<SessionEvent>) {
+    loop {
+        tokio::select! {
+            event = events.recv() => match event {
+                Ok(event) => {
+                    let text = serde_json::to_string(&event).expect("plain data serialises");
+                    let sent = tokio::time::timeout(SEND_TIMEOUT, socket.send(Message::Text(text.into()))).await;
+                    if !matches!(sent, Ok(Ok(()))) {
+                        break;
+                    }
+                }
+                Err(broadcast::error::RecvError::Lagged(missed)) => {
+                    tracing::warn!(missed, "event client fell behind; closing it");
+                    let _ = socket
+                        .send(Message::Close(Some(CloseFrame {
+                            code: axum::extract::ws::close_code::POLICY,
+                            reason: format!("fell {missed} events behind").into(),
+                        })))
+                        .await;
+                    break;
+                }
+                Err(broadcast::error::RecvError::Closed) => break,
+            },
+            incoming = socket.recv() => match incoming {
+                None | Some(Err(_)) | Some(Ok(Message::Close(_))) => break,
+                Some(Ok(_)) => {}
+            },
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::test_support::{send, test_app};
+    use axum::http::StatusCode;
+
+    #[tokio::test]
+    async fn bad_session_requests_are_refused_by_name_and_change_nothing() {
+        let (app, store) = test_app();
+        for (body, field) in [
+            (r#"{"scene": "no-such-scene"}"#, "scene"),
+            (r#"{"scene": "wooden-box", "backend": "real"}"#, "backend"),
+            (r#"{"scene": "wooden-box", "seeds": 2}"#, "seeds"),
+            (
+                r#"{"scene": "wooden-box", "learner": {"kernel_widths": [0.1]}}"#,
+                "learner",
+            ),
+            (
+                r#"{"scene": "wooden-box", "seed": 9223372036854775808}"#,
+                "seed",
+            ),
+        ] {
+            let (s, v) = send(&app, "POST", "/api/sessions", body).await;
+            assert_eq!(s, StatusCode::UNPROCESSABLE_ENTITY, "{body}: {v}");
+            assert!(
+                v["message"].as_str().unwrap().contains(field),
+                "{body}: {v}"
+            );
+        }
+        assert!(store.sessions().unwrap().is_empty());
+        assert!(store.learners().unwrap().is_empty());
+        let (s, v) = send(&app, "POST", "/api/sessions/nope/trials", "").await;
+        assert_eq!(
+            (s, v["error"].as_str()),
+            (StatusCode::NOT_FOUND, Some("not_found"))
+        );
+    }
+
+    #[tokio::test]
+    async fn a_sessions_learner_is_an_ordinary_hosted_learner() {
+        let (app, _) = test_app();
+        let (s, session) = send(
+            &app,
+            "POST",
+            "/api/sessions",
+            r#"{"scene": "wooden-box", "seed": 4}"#,
+        )
+        .await;
+        assert_eq!(s, StatusCode::CREATED, "{session}");
+        let id = session["id"].as_str().unwrap();
+        let learner = session["learner_id"].as_str().unwrap();
+        let (s, l) = send(&app, "GET", &format!("/api/learners/{learner}"), "").await;
+        assert_eq!(s, StatusCode::OK);
+        assert_eq!(l["dim"], 6);
+        assert!(l["observation_count"].as_u64().unwrap() > 0, "{l}");
+        assert_eq!(l["hyperparameters"]["fit_widths"], true);
+        let (s, v) = send(
+            &app,
+            "POST",
+            &format!("/api/sessions/{id}/runs"),
+            r#"{"trials": 0}"#,
+        )
+        .await;
+        assert_eq!(s, StatusCode::UNPROCESSABLE_ENTITY, "{v}");
+        let (s, v) = send(
+            &app,
+            "GET",
+            &format!("/api/sessions/{id}/trials?limit=0"),
+            "",
+        )
+        .await;
+        assert_eq!(s, StatusCode::UNPROCESSABLE_ENTITY, "{v}");
+        let (s, v) = send(&app, "GET", &format!("/api/sessions/{id}/trials"), "").await;
+        assert_eq!((s, v["total"].as_u64()), (StatusCode::OK, Some(0)));
+        let (s, _) = send(&app, "GET", &format!("/api/sessions/{id}/trials/1"), "").await;
+        assert_eq!(s, StatusCode::NOT_FOUND);
+        let (s, _) = send(&app, "GET", &format!("/api/sessions/{id}/runs/nope"), "").await;
+        assert_eq!(s, StatusCode::NOT_FOUND);
+        let (s, _) = send(&app, "DELETE", &format!("/api/sessions/{id}"), "").await;
+        assert_eq!(s, StatusCode::NO_CONTENT);
+        let (s, _) = send(&app, "GET", &format!("/api/learners/{learner}"), "").await;
+        assert_eq!(
+            s,
+            StatusCode::NOT_FOUND,
+            "the session's learner went with it"
+        );
+    }
+}

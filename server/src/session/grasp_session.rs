@@ -1,0 +1,575 @@
+//! One grasp session: its scene, skill and robot (never shared), its hosted learner, and the
+//! hybrid loop of Figure 1 — the learner picks where to grasp, the reactive controller decides
+//! how, the robot returns a reward, the learner is told — one trial at a time.
+
+use std::sync::atomic::{AtomicBool, AtomicU32, Ordering};
+use std::sync::{Arc, Mutex, MutexGuard};
+use std::time::Instant;
+
+use tokio::sync::broadcast;
+
+use super::error::SessionError;
+use super::events::{EVENT_BUFFER, SessionEvent};
+use super::robot_factory::Backend;
+use super::single_trial::observe_plan_execute;
+use super::spec::{RunId, SessionId, SessionSettings, trial_seed};
+use super::trial_record::{
+    Selection, TRAJECTORY_ENCODING, Timings, TrialRecord, TrialTrajectories,
+};
+use crate::lab::{LearnerId, Learners};
+use crate::motion::{GraspSkill, PlanParams};
+use crate::robot::{Robot, SimParams};
+use crate::scene::Scene;
+use crate::store::{RunRecord, SessionRecord, Store, TrialRow, now_rfc3339};
+
+/// A run's state as stored and shown.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RunState {
+    /// Trials are being run.
+    Running,
+    /// Every requested trial was committed.
+    Finished,
+    /// Stopped on request after a trial.
+    Stopped,
+    /// The server died during it.
+    Interrupted,
+    /// A trial could not run; the run ended there.
+    Failed,
+}
+
+impl RunState {
+    /// The state's name as stored.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            RunState::Running => "running",
+            RunState::Finished => "finished",
+            RunState::Stopped => "stopped",
+            RunState::Interrupted => "interrupted",
+            RunState::Failed => "failed",
+        }
+    }
+
+    fn parse(s: &str) -> Self {
+        match s {
+            "running" => RunState::Running,
+            "finished" => RunState::Finished,
+            "stopped" => RunState::Stopped,
+            "failed" => RunState::Failed,
+            _ => RunState::Interrupted,
+        }
+    }
+}
+
+/// A background run's progress.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunView {
+    /// The run.
+    pub id: RunId,
+    /// Trials asked for.
+    pub requested: u32,
+    /// Trials committed.
+    pub completed: u32,
+    /// Where it stands.
+    pub state: RunState,
+    /// Whether a stop was requested.
+    pub stop_requested: bool,
+    /// Start time, RFC 3339 UTC.
+    pub started_at: String,
+    /// End time, RFC 3339 UTC.
+    pub ended_at: Option<String>,
+    /// Why it failed.
+    pub error: Option<String>,
+}
+
+/// A read-only view of a session.
+#[derive(Debug, Clone)]
+pub struct SessionView {
+    /// The session.
+    pub id: SessionId,
+    /// Creation time, RFC 3339 UTC.
+    pub created_at: String,
+    /// The scene's name.
+    pub scene: String,
+    /// The robot backend.
+    pub backend: Backend,
+    /// The session's seed.
+    pub seed: u64,
+    /// Its hosted learner.
+    pub learner: LearnerId,
+    /// The options it was created with.
+    pub settings: SessionSettings,
+    /// Committed trials.
+    pub trials: u32,
+    /// The active background run, if any.
+    pub active_run: Option<RunId>,
+    /// Every run, oldest first.
+    pub runs: Vec<RunView>,
+}
+
+struct ActiveRun {
+    id: RunId,
+    stop: Arc<AtomicBool>,
+}
+
+/// One hosted session.
+pub struct GraspSession {
+    id: SessionId,
+    record: SessionRecord,
+    backend: Backend,
+    settings: SessionSettings,
+    learner: LearnerId,
+    scene: Scene,
+    skill: GraspSkill,
+    plan_params: PlanParams,
+    sim_params: SimParams,
+    store: Arc<Store>,
+    learners: Arc<Learners>,
+    events: broadcast::Sender<SessionEvent>,
+    /// Held for the whole of a trial: the robot runs one trial at a time, and trial numbers are
+    /// handed out under it. The robot lives inside so that nothing can reach it otherwise.
+    robot: Mutex<Box<dyn Robot>>,
+    /// Trials committed so far (the next is `committed + 1`); written only under `robot`.
+    committed: AtomicU32,
+    active: Mutex<Option<ActiveRun>>,
+    runs: Mutex<Vec<RunView>>,
+}
+
+/// The parts a session is built from.
+pub(super) struct SessionParts {
+    pub record: SessionRecord,
+    pub backend: Backend,
+    pub settings: SessionSettings,
+    pub scene: Scene,
+    pub skill: GraspSkill,
+    pub robot: Box<dyn Robot>,
+    pub committed: u32,
+    pub runs: Vec<RunView>,
+}
+
+fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
+    // A panic during a trial leaves nothing half-written: the store rolls back and the robot
+    // rebuilds its world per trial.
+    m.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+impl GraspSession {
+    pub(super) fn new(parts: SessionParts, store: Arc<Store>, learners: Arc<Learners>) -> Self {
+        let (events, _) = broadcast::channel(EVENT_BUFFER);
+        Self {
+            id: SessionId::from_stored(parts.record.id.clone()),
+            learner: LearnerId::from_stored(parts.record.learner_id.clone()),
+            backend: parts.backend,
+            settings: parts.settings,
+            record: parts.record,
+            scene: parts.scene,
+            skill: parts.skill,
+            plan_params: PlanParams::default(),
+            sim_params: SimParams::default(),
+            store,
+            learners,
+            events,
+            robot: Mutex::new(parts.robot),
+            committed: AtomicU32::new(parts.committed),
+            active: Mutex::new(None),
+            runs: Mutex::new(parts.runs),
+        }
+    }
+
+    /// The session's id.
+    pub fn id(&self) -> &SessionId {
+        &self.id
+    }
+
+    /// The session's hosted learner.
+    pub fn learner(&self) -> &LearnerId {
+        &self.learner
+    }
+
+    /// The session's scene.
+    pub fn scene(&self) -> &Scene {
+        &self.scene
+    }
+
+    /// Events from now on. A subscriber that falls [`EVENT_BUFFER`] events behind sees
+    /// `Lagged` and should give up; the loop never waits for it.
+    pub fn subscribe(&self) -> broadcast::Receiver<SessionEvent> {
+        self.events.subscribe()
+    }
+
+    fn emit(&self, event: SessionEvent) {
+        // No subscriber is not an error: events are for whoever watches.
+        let _ = self.events.send(event);
+    }
+
+    /// The session's settings, trial count and runs; never waits for a trial in progress.
+    pub fn view(&self) -> SessionView {
+        SessionView {
+            id: self.id.clone(),
+            created_at: self.record.created_at.clone(),
+            scene: self.record.scene.clone(),
+            backend: self.backend,
+            seed: self.record.seed,
+            learner: self.learner.clone(),
+            settings: self.settings.clone(),
+            trials: self.committed.load(Ordering::SeqCst),
+            active_run: lock(&self.active).as_ref().map(|a| a.id.clone()),
+            runs: lock(&self.runs).clone(),
+        }
+    }
+
+    /// Whether a run is active or a trial is running (a busy session cannot be deleted).
+    pub fn is_busy(&self) -> bool {
+        lock(&self.active).is_some() || self.robot.try_lock().is_err()
+    }
+
+    /// Runs one trial outside any run; refused while a run is active.
+    pub fn run_one(&self) -> Result<TrialRecord, SessionError> {
+        if let Some(active) = lock(&self.active).as_ref() {
+            return Err(SessionError::Busy(format!(
+                "session {} is running {}; stop it or wait",
+                self.id, active.id
+            )));
+        }
+        self.trial(None)
+    }
+
+    /// The loop's one turn: ask → observe → place the grasp with the estimated pose → plan
+    /// (reactive, and unreactive for the reverse check) → execute → reward → tell → commit →
+    /// events. The ask does not depend on the observation (the grasp is in the object frame),
+    /// so it comes first. The learner's observation is committed before the trial row; a crash
+    /// between the two leaves an observation the learner learned from and no trial, never a
+    /// trial the learner was not told.
+    fn trial(&self, run: Option<&RunId>) -> Result<TrialRecord, SessionError> {
+        let started = Instant::now();
+        let robot = lock(&self.robot);
+        let n = self.committed.load(Ordering::SeqCst) + 1;
+        self.emit(SessionEvent::TrialStarted {
+            session: self.id.to_string(),
+            n,
+            run: run.map(|r| r.to_string()),
+        });
+        let result = self.attempt(robot.as_ref(), n, run, started);
+        match &result {
+            Ok(record) => {
+                self.committed.store(n, Ordering::SeqCst);
+                self.emit(SessionEvent::TrialFinished {
+                    session: self.id.to_string(),
+                    trial: Box::new(record.clone()),
+                });
+            }
+            Err(e) => {
+                tracing::warn!(session = %self.id, n, "trial failed: {e}");
+                self.emit(SessionEvent::TrialFailed {
+                    session: self.id.to_string(),
+                    n,
+                    error: e.to_string(),
+                });
+            }
+        }
+        result
+    }
+
+    fn attempt(
+        &self,
+        robot: &dyn Robot,
+        n: u32,
+        run: Option<&RunId>,
+        started: Instant,
+    ) -> Result<TrialRecord, SessionError> {
+        let seed = trial_seed(self.record.seed, n);
+        let t = Instant::now();
+        let suggestion = self.learners.ask(&self.learner)?;
+        let ask_time = t.elapsed().as_secs_f64();
+        let grasp: [f64; 6] = suggestion.x.clone().try_into().map_err(|x: Vec<f64>| {
+            SessionError::Setup(format!("the learner has {} dimensions, not 6", x.len()))
+        })?;
+        robot
+            .reset(seed)
+            .map_err(|e| SessionError::Trial(e.to_string()))?;
+        let t = Instant::now();
+        let executed =
+            observe_plan_execute(robot, &self.scene, &self.skill, &grasp, &self.plan_params)
+                .map_err(|e| SessionError::Trial(format!("{e:#}")))?;
+        let pass_time = t.elapsed().as_secs_f64();
+        let outcome = &executed.outcome;
+        let t = Instant::now();
+        let view = self.learners.tell(&self.learner, &grasp, outcome.reward)?;
+        let observation_seq = view.observations.last().map_or(-1, |o| o.seq);
+        let trajectories = TrialTrajectories::new(
+            &executed.planned.attempt.plan,
+            executed.planned.attempt.unreactive_plan.as_ref(),
+            outcome,
+        );
+        let mut record = TrialRecord {
+            n,
+            run: run.map(|r| r.to_string()),
+            seed,
+            grasp,
+            selection: Selection {
+                mean: suggestion.mean,
+                std: suggestion.std,
+                merit: suggestion.merit,
+                exploitation: suggestion.exploitation,
+                converged: suggestion.converged,
+                maxima: suggestion.maxima,
+            },
+            reward: outcome.reward,
+            lifted: outcome.lift.lifted(&self.sim_params.reward),
+            object_rise: outcome.lift.object_rise,
+            held_at_end: outcome.lift.held_at_end,
+            dropped: outcome.lift.dropped,
+            aborted: outcome.abort.is_some(),
+            clutter_contacts: outcome.clutter_contacts.len(),
+            clutter_objects: {
+                let mut objects: Vec<String> = outcome
+                    .clutter_contacts
+                    .iter()
+                    .map(|c| c.object.clone())
+                    .collect();
+                objects.sort();
+                objects.dedup();
+                objects
+            },
+            reverse_check_hit: outcome.reverse_check.as_ref().map(|r| r.would_hit),
+            pose_support: executed.observation.support,
+            observation_seq,
+            timings: Timings {
+                ask: ask_time,
+                observe: executed.observe_time,
+                plan: executed.plan_time,
+                execute: (pass_time - executed.observe_time - executed.plan_time).max(0.0),
+                commit: 0.0,
+                total: 0.0,
+                trial_time: outcome.trial_time,
+            },
+            created_at: now_rfc3339(),
+        };
+        // The commit's own duration cannot be inside what it commits; it is the tell's.
+        record.timings.commit = t.elapsed().as_secs_f64();
+        record.timings.total = started.elapsed().as_secs_f64();
+        self.store.insert_trial(
+            &TrialRow {
+                session_id: self.id.to_string(),
+                n,
+                run_id: record.run.clone(),
+                reward: record.reward,
+                created_at: record.created_at.clone(),
+                summary: serde_json::to_string(&record).expect("plain data serialises"),
+            },
+            TRAJECTORY_ENCODING,
+            &trajectories.encode(),
+        )?;
+        self.emit(SessionEvent::LearnerUpdated {
+            session: self.id.to_string(),
+            learner: self.learner.to_string(),
+            observations: view.observations.len(),
+            best_mean: view.best.map(|(_, mean)| mean),
+        });
+        Ok(record)
+    }
+
+    /// Starts a background run of `trials` trials on a thread of its own; refused while another
+    /// run is active.
+    pub fn start_run(self: &Arc<Self>, trials: u32) -> Result<RunView, SessionError> {
+        if !(1..=10_000).contains(&trials) {
+            return Err(SessionError::Invalid(format!(
+                "trials: {trials} is not between 1 and 10000"
+            )));
+        }
+        let mut active = lock(&self.active);
+        if let Some(a) = active.as_ref() {
+            return Err(SessionError::Busy(format!(
+                "session {} is already running {}",
+                self.id, a.id
+            )));
+        }
+        let id = RunId::random();
+        let record = RunRecord {
+            id: id.to_string(),
+            session_id: self.id.to_string(),
+            requested: trials,
+            state: RunState::Running.as_str().into(),
+            started_at: now_rfc3339(),
+            ended_at: None,
+            error: None,
+        };
+        self.store.insert_run(&record)?;
+        let stop = Arc::new(AtomicBool::new(false));
+        *active = Some(ActiveRun {
+            id: id.clone(),
+            stop: stop.clone(),
+        });
+        let view = RunView {
+            id: id.clone(),
+            requested: trials,
+            completed: 0,
+            state: RunState::Running,
+            stop_requested: false,
+            started_at: record.started_at,
+            ended_at: None,
+            error: None,
+        };
+        lock(&self.runs).push(view.clone());
+        drop(active);
+        self.emit(SessionEvent::SessionState {
+            session: self.id.to_string(),
+            state: "running".into(),
+        });
+        let session = self.clone();
+        let spawned = std::thread::Builder::new()
+            .name(format!(
+                "session-run-{}",
+                &id.as_str()[..8.min(id.as_str().len())]
+            ))
+            .spawn(move || session.drive(id, trials, stop));
+        if let Err(e) = spawned {
+            // Without a thread the run never starts: end it now so the session is not stuck.
+            self.finish_run(&view.id, RunState::Failed, Some(format!("no thread: {e}")));
+            return Err(SessionError::Setup(format!(
+                "starting the run's thread: {e}"
+            )));
+        }
+        Ok(view)
+    }
+
+    fn drive(&self, id: RunId, trials: u32, stop: Arc<AtomicBool>) {
+        tracing::info!(session = %self.id, run = %id, trials, "run started");
+        let mut completed = 0;
+        let mut end = (RunState::Finished, None);
+        while completed < trials {
+            if stop.load(Ordering::SeqCst) {
+                end = (RunState::Stopped, None);
+                break;
+            }
+            match self.trial(Some(&id)) {
+                Ok(_) => {
+                    completed += 1;
+                    self.update_run(&id, |r| r.completed = completed);
+                    self.emit(SessionEvent::RunProgress {
+                        session: self.id.to_string(),
+                        run: id.to_string(),
+                        completed,
+                        requested: trials,
+                        state: RunState::Running.as_str().into(),
+                    });
+                }
+                Err(e) => {
+                    end = (RunState::Failed, Some(e.to_string()));
+                    break;
+                }
+            }
+        }
+        // A stop that arrived during the last trial still finished the run.
+        self.finish_run(&id, end.0, end.1);
+        tracing::info!(session = %self.id, run = %id, completed, state = end.0.as_str(), "run ended");
+    }
+
+    fn finish_run(&self, id: &RunId, state: RunState, error: Option<String>) {
+        let ended_at = now_rfc3339();
+        if let Err(e) = self
+            .store
+            .end_run(id.as_str(), state.as_str(), &ended_at, error.as_deref())
+        {
+            // The run stays `running` in the store and is marked interrupted at the next start.
+            tracing::error!(session = %self.id, run = %id, "recording the run's end: {e}");
+        }
+        let mut completed = 0;
+        let mut requested = 0;
+        self.update_run(id, |r| {
+            r.state = state;
+            r.ended_at = Some(ended_at.clone());
+            r.error = error.clone();
+            completed = r.completed;
+            requested = r.requested;
+        });
+        *lock(&self.active) = None;
+        self.emit(SessionEvent::RunProgress {
+            session: self.id.to_string(),
+            run: id.to_string(),
+            completed,
+            requested,
+            state: state.as_str().into(),
+        });
+        self.emit(SessionEvent::SessionState {
+            session: self.id.to_string(),
+            state: "idle".into(),
+        });
+    }
+
+    fn update_run(&self, id: &RunId, f: impl FnOnce(&mut RunView)) {
+        if let Some(r) = lock(&self.runs).iter_mut().find(|r| &r.id == id) {
+            f(r);
+        }
+    }
+
+    /// A run's progress.
+    pub fn run(&self, id: &RunId) -> Result<RunView, SessionError> {
+        lock(&self.runs)
+            .iter()
+            .find(|r| &r.id == id)
+            .cloned()
+            .ok_or_else(|| SessionError::NotFound(format!("session {} has no run {id}", self.id)))
+    }
+
+    /// Asks an active run to stop after its current trial; a run that already ended is shown
+    /// as it is.
+    pub fn stop_run(&self, id: &RunId) -> Result<RunView, SessionError> {
+        let view = self.run(id)?;
+        if let Some(active) = lock(&self.active).as_ref().filter(|a| &a.id == id) {
+            active.stop.store(true, Ordering::SeqCst);
+            self.update_run(id, |r| r.stop_requested = true);
+            return self.run(id);
+        }
+        Ok(view)
+    }
+
+    /// Committed trials, `limit` of them from number `offset + 1`.
+    pub fn trials(&self, offset: u32, limit: u32) -> Result<Vec<TrialRecord>, SessionError> {
+        self.store
+            .trials(self.id.as_str(), offset, limit)?
+            .iter()
+            .map(|row| decode_summary(&row.summary, row.n))
+            .collect()
+    }
+
+    /// One committed trial with its trajectories.
+    pub fn trial_detail(&self, n: u32) -> Result<(TrialRecord, TrialTrajectories), SessionError> {
+        let (row, encoding, bytes) = self.store.trial(self.id.as_str(), n)?.ok_or_else(|| {
+            SessionError::NotFound(format!("session {} has no trial {n}", self.id))
+        })?;
+        if encoding != TRAJECTORY_ENCODING {
+            return Err(SessionError::Setup(format!(
+                "trial {n}'s trajectories are stored as {encoding:?}, which this build cannot read"
+            )));
+        }
+        let trajectories = TrialTrajectories::decode(&bytes).map_err(|e| {
+            SessionError::Setup(format!("trial {n}'s stored trajectories are corrupt: {e}"))
+        })?;
+        Ok((decode_summary(&row.summary, n)?, trajectories))
+    }
+}
+
+fn decode_summary(summary: &str, n: u32) -> Result<TrialRecord, SessionError> {
+    serde_json::from_str(summary)
+        .map_err(|e| SessionError::Setup(format!("trial {n}'s stored summary is corrupt: {e}")))
+}
+
+/// The runs of a stored session as views, with their committed trial counts.
+pub(super) fn stored_runs(store: &Store, session_id: &str) -> Result<Vec<RunView>, SessionError> {
+    store
+        .runs(session_id)?
+        .into_iter()
+        .map(|r| {
+            Ok(RunView {
+                completed: store.run_trial_count(&r.id)?,
+                id: RunId::from_stored(r.id),
+                requested: r.requested,
+                state: RunState::parse(&r.state),
+                stop_requested: false,
+                started_at: r.started_at,
+                ended_at: r.ended_at,
+                error: r.error,
+            })
+        })
+        .collect()
+}

@@ -1,0 +1,236 @@
+//! The hosted sessions: created, listed, deleted by id, and rebuilt from the store at start-up
+//! (runs cut off by a crash are marked interrupted first).
+
+use std::collections::BTreeMap;
+use std::sync::{Arc, RwLock};
+
+use super::attempt::load_scene_skill;
+use super::error::SessionError;
+use super::grasp_session::{GraspSession, SessionParts, SessionView, stored_runs};
+use super::prior::{prior_observations, scene_demonstrated_grasps};
+use super::robot_factory::{Backend, RobotFactory};
+use super::spec::{SessionId, SessionSettings, SessionSpec, trial_seed};
+use crate::lab::{CreateLearner, LabError, LearnerId, Learners};
+use crate::scene::{Scene, SceneLibrary, SceneName};
+use crate::store::{SessionRecord, Store, now_rfc3339};
+
+/// Every hosted session.
+pub struct Sessions {
+    store: Arc<Store>,
+    learners: Arc<Learners>,
+    scenes: Arc<SceneLibrary>,
+    factory: Arc<dyn RobotFactory>,
+    hosted: RwLock<BTreeMap<SessionId, Arc<GraspSession>>>,
+}
+
+impl Sessions {
+    /// Marks the runs a crash cut off as interrupted, then rebuilds every stored session (its
+    /// scene, skill and a fresh robot from `factory`). A session whose scene can no longer be
+    /// loaded stays in the store and is logged, not hosted.
+    pub fn load(
+        store: Arc<Store>,
+        learners: Arc<Learners>,
+        scenes: Arc<SceneLibrary>,
+        factory: Arc<dyn RobotFactory>,
+    ) -> Result<Self, SessionError> {
+        let interrupted = store.interrupt_running_runs(&now_rfc3339())?;
+        if interrupted > 0 {
+            tracing::warn!(
+                interrupted,
+                "runs cut off by the last shutdown marked interrupted"
+            );
+        }
+        let sessions = Self {
+            store: store.clone(),
+            learners,
+            scenes,
+            factory,
+            hosted: RwLock::new(BTreeMap::new()),
+        };
+        for record in store.sessions()? {
+            let id = record.id.clone();
+            match sessions.rebuild(record) {
+                Ok(session) => {
+                    write(&sessions.hosted).insert(session.id().clone(), Arc::new(session));
+                }
+                Err(e) => tracing::error!(session = %id, "stored session not hosted: {e}"),
+            }
+        }
+        Ok(sessions)
+    }
+
+    fn rebuild(&self, record: SessionRecord) -> Result<GraspSession, SessionError> {
+        let backend = Backend::parse(&record.backend)
+            .ok_or_else(|| SessionError::Setup(format!("unknown backend {:?}", record.backend)))?;
+        let settings: SessionSettings = serde_json::from_str(&record.settings)
+            .map_err(|e| SessionError::Setup(format!("stored settings are corrupt: {e}")))?;
+        let scene = self.scene(&record.scene)?;
+        let skill = load_scene_skill(&scene).map_err(|e| SessionError::Setup(e.to_string()))?;
+        let robot = self
+            .factory
+            .build(backend, &scene, trial_seed(record.seed, 1))
+            .map_err(|e| SessionError::Setup(e.to_string()))?;
+        let parts = SessionParts {
+            committed: self.store.trial_count(&record.id)?,
+            runs: stored_runs(&self.store, &record.id)?,
+            record,
+            backend,
+            settings,
+            scene,
+            skill,
+            robot,
+        };
+        Ok(GraspSession::new(
+            parts,
+            self.store.clone(),
+            self.learners.clone(),
+        ))
+    }
+
+    fn scene(&self, name: &str) -> Result<Scene, SessionError> {
+        let parsed =
+            SceneName::new(name).map_err(|e| SessionError::Invalid(format!("scene: {e}")))?;
+        Ok(self
+            .scenes
+            .load(&parsed)
+            .map_err(|e| SessionError::Invalid(format!("scene: {e}")))?
+            .scene)
+    }
+
+    /// Validates the spec, builds the session's robot and skill, creates its learner (the
+    /// scene's grasp space as bounds, the demonstrated grasps as prior data with fitted widths
+    /// unless disabled or overridden) and stores the session.
+    pub fn create(&self, spec: SessionSpec) -> Result<Arc<GraspSession>, SessionError> {
+        if spec.seed > i64::MAX as u64 {
+            return Err(SessionError::Invalid(format!(
+                "seed: {} exceeds {}",
+                spec.seed,
+                i64::MAX
+            )));
+        }
+        let scene = self.scene(&spec.scene)?;
+        let skill = load_scene_skill(&scene)
+            .map_err(|e| SessionError::Invalid(format!("scene {}: {e}", spec.scene)))?;
+        let robot = self
+            .factory
+            .build(spec.backend, &scene, trial_seed(spec.seed, 1))
+            .map_err(|e| SessionError::Setup(e.to_string()))?;
+        let prior = if spec.settings.use_demonstrations {
+            let grasps = scene_demonstrated_grasps(&scene)
+                .map_err(|e| SessionError::Invalid(format!("scene {}: {e}", spec.scene)))?;
+            prior_observations(&scene, &grasps)
+                .map_err(|e| SessionError::Invalid(format!("scene {}: {e}", spec.scene)))?
+        } else {
+            Vec::new()
+        };
+        let space = scene.grasp_space();
+        let options = &spec.settings.learner;
+        let learner = CreateLearner {
+            bounds: space
+                .lo()
+                .iter()
+                .zip(space.hi())
+                .map(|(&lo, hi)| [lo, hi])
+                .collect(),
+            signal_std: options.signal_std,
+            noise_std: options.noise_std,
+            kernel_widths: options.kernel_widths.clone(),
+            fit_widths: options.kernel_widths.is_none() && !prior.is_empty(),
+            initial: prior,
+        };
+        let (learner_id, _) = self.learners.create(learner).map_err(|e| match e {
+            LabError::Invalid(inner) => SessionError::Invalid(format!("learner: {inner}")),
+            other => SessionError::Lab(other),
+        })?;
+        let record = SessionRecord {
+            id: SessionId::random().to_string(),
+            created_at: now_rfc3339(),
+            scene: spec.scene.clone(),
+            backend: spec.backend.as_str().into(),
+            seed: spec.seed,
+            learner_id: learner_id.to_string(),
+            settings: serde_json::to_string(&spec.settings).expect("plain data serialises"),
+        };
+        if let Err(e) = self.store.insert_session(&record) {
+            // Nothing was acknowledged: take the learner back so no orphan remains.
+            let _ = self.learners.delete(&learner_id);
+            return Err(e.into());
+        }
+        let session = Arc::new(GraspSession::new(
+            SessionParts {
+                record,
+                backend: spec.backend,
+                settings: spec.settings,
+                scene,
+                skill,
+                robot,
+                committed: 0,
+                runs: Vec::new(),
+            },
+            self.store.clone(),
+            self.learners.clone(),
+        ));
+        write(&self.hosted).insert(session.id().clone(), session.clone());
+        tracing::info!(session = %session.id(), learner = %learner_id, scene = %spec.scene, "session created");
+        Ok(session)
+    }
+
+    /// One session.
+    pub fn get(&self, id: &SessionId) -> Result<Arc<GraspSession>, SessionError> {
+        read(&self.hosted)
+            .get(id)
+            .cloned()
+            .ok_or_else(|| SessionError::NotFound(format!("no session with id {:?}", id.as_str())))
+    }
+
+    /// Every session, oldest first.
+    pub fn list(&self) -> Vec<SessionView> {
+        let all: Vec<_> = read(&self.hosted).values().cloned().collect();
+        let mut views: Vec<SessionView> = all.iter().map(|s| s.view()).collect();
+        views.sort_by(|a, b| a.created_at.cmp(&b.created_at));
+        views
+    }
+
+    /// Number of hosted sessions.
+    pub fn len(&self) -> usize {
+        read(&self.hosted).len()
+    }
+
+    /// True when no session is hosted.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Deletes an idle session with its runs, trials and learner.
+    pub fn delete(&self, id: &SessionId) -> Result<(), SessionError> {
+        let mut hosted = write(&self.hosted);
+        let session = hosted.get(id).cloned().ok_or_else(|| {
+            SessionError::NotFound(format!("no session with id {:?}", id.as_str()))
+        })?;
+        if session.is_busy() {
+            return Err(SessionError::Busy(format!(
+                "session {id} is running; stop its run first"
+            )));
+        }
+        self.store.delete_session(id.as_str())?;
+        hosted.remove(id);
+        drop(hosted);
+        match self.learners.delete(session.learner()) {
+            Ok(()) | Err(LabError::NotFound(_)) => Ok(()),
+            Err(e) => Err(e.into()),
+        }
+    }
+
+    /// The learner of a session.
+    pub fn learner(&self, id: &SessionId) -> Result<LearnerId, SessionError> {
+        Ok(self.get(id)?.learner().clone())
+    }
+}
+
+fn read<T>(l: &RwLock<T>) -> std::sync::RwLockReadGuard<'_, T> {
+    l.read().unwrap_or_else(|e| e.into_inner())
+}
+
+fn write<T>(l: &RwLock<T>) -> std::sync::RwLockWriteGuard<'_, T> {
+    l.write().unwrap_or_else(|e| e.into_inner())
+}

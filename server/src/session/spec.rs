@@ -1,0 +1,68 @@
+//! What a new session is made of, and the typed ids of sessions and runs.
+
+use serde::{Deserialize, Serialize};
+
+use super::error::SessionError;
+use super::robot_factory::Backend;
+
+crate::lab::id::typed_id!(
+    /// A session's id: 1 to 64 characters from `[A-Za-z0-9_-]`.
+    SessionId,
+    SessionError,
+    not_found_session
+);
+
+crate::lab::id::typed_id!(
+    /// A background run's id: 1 to 64 characters from `[A-Za-z0-9_-]`.
+    RunId,
+    SessionError,
+    not_found_run
+);
+
+fn not_found_session(id: String) -> SessionError {
+    SessionError::NotFound(format!("no session with id {id:?}"))
+}
+
+fn not_found_run(id: String) -> SessionError {
+    SessionError::NotFound(format!("no run with id {id:?}"))
+}
+
+/// Overrides of the session learner's GP; unset fields take the defaults below.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct LearnerOptions {
+    /// σ_a (default 0.75).
+    pub signal_std: Option<f64>,
+    /// σ_s (default 0.1).
+    pub noise_std: Option<f64>,
+    /// Kernel widths, one per grasp parameter, in its units (default: fitted to the prior data
+    /// by marginal likelihood when there is any, else 15 % of each range).
+    pub kernel_widths: Option<Vec<f64>>,
+}
+
+/// The options a session was created with, stored with it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SessionSettings {
+    /// Learner overrides.
+    pub learner: LearnerOptions,
+    /// Whether the scene's demonstrated grasps became the learner's prior data.
+    pub use_demonstrations: bool,
+}
+
+/// A new session: a scene, a backend, a seed and the learner's settings.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SessionSpec {
+    /// The scene's name (shipped or uploaded).
+    pub scene: String,
+    /// The robot backend.
+    pub backend: Backend,
+    /// Seed of every trial's placement and sensor noise (trial n uses [`trial_seed`]).
+    pub seed: u64,
+    /// Learner overrides and whether the demonstrated grasps are prior data.
+    pub settings: SessionSettings,
+}
+
+/// The placement and sensor-noise seed of trial `n` (from 1) of a session with `seed`: distinct
+/// for the first ten thousand trials of every session seed.
+pub fn trial_seed(seed: u64, n: u32) -> u64 {
+    seed.wrapping_mul(10_000).wrapping_add(u64::from(n))
+}

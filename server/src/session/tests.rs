@@ -1,0 +1,185 @@
+//! Tests of sessions on the dummy robot: the loop commits, tells and reports every trial, runs
+//! are one at a time and stop on request, and everything survives a reload.
+
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use super::*;
+use crate::lab::Learners;
+use crate::robot::{DummyRobot, Robot, RobotError};
+use crate::scene::{Scene, SceneLibrary};
+use crate::store::Store;
+
+/// Dummy robots whose reward sites are the scene's demonstrated grasps.
+struct DummyFactory;
+
+impl RobotFactory for DummyFactory {
+    fn build(
+        &self,
+        _backend: Backend,
+        scene: &Scene,
+        seed: u64,
+    ) -> Result<Box<dyn Robot>, RobotError> {
+        let sites =
+            scene_demonstrated_grasps(scene).map_err(|e| RobotError::Backend(e.to_string()))?;
+        Ok(Box::new(DummyRobot::new(scene.clone(), &sites, 0.03, seed)))
+    }
+}
+
+fn lab(store: &Arc<Store>) -> (Arc<Learners>, Sessions) {
+    let learners = Arc::new(Learners::load(store.clone()).unwrap());
+    let sessions = Sessions::load(
+        store.clone(),
+        learners.clone(),
+        Arc::new(SceneLibrary::shipped()),
+        Arc::new(DummyFactory),
+    )
+    .unwrap();
+    (learners, sessions)
+}
+
+fn spec(scene: &str) -> SessionSpec {
+    SessionSpec {
+        scene: scene.into(),
+        backend: Backend::Sim,
+        seed: 3,
+        settings: SessionSettings {
+            learner: LearnerOptions::default(),
+            use_demonstrations: true,
+        },
+    }
+}
+
+fn wait_until_idle(session: &GraspSession, run: &RunId) -> RunView {
+    let deadline = Instant::now() + Duration::from_secs(120);
+    loop {
+        let view = session.run(run).unwrap();
+        if view.state != RunState::Running {
+            return view;
+        }
+        assert!(Instant::now() < deadline, "the run did not end: {view:?}");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+#[test]
+fn trials_are_told_committed_and_reported_and_survive_a_reload() {
+    let dir = tempfile::tempdir().unwrap();
+    let store = Arc::new(Store::open(dir.path()).unwrap());
+    let (id, learner, prior) = {
+        let (learners, sessions) = lab(&store);
+        let session = sessions.create(spec("wooden-box")).unwrap();
+        let learner = session.learner().clone();
+        let prior = learners.view(&learner).unwrap().observations.len();
+        assert!(prior > 0, "the demonstrated grasps are the prior data");
+        let mut events = session.subscribe();
+        let first = session.run_one().unwrap();
+        let second = session.run_one().unwrap();
+        assert_eq!((first.n, second.n), (1, 2));
+        assert_eq!(first.seed, trial_seed(3, 1));
+        assert!(session.scene().grasp_space().contains(&first.grasp));
+        let told = learners.view(&learner).unwrap();
+        assert_eq!(told.observations.len(), prior + 2);
+        assert_eq!(told.observations[prior].x, first.grasp.to_vec());
+        assert_eq!(told.observations[prior].reward, first.reward);
+        assert_eq!(first.observation_seq, prior as i64);
+        let kinds: Vec<&str> = std::iter::from_fn(|| events.try_recv().ok())
+            .map(|e| match e {
+                SessionEvent::TrialStarted { .. } => "started",
+                SessionEvent::LearnerUpdated { .. } => "learner",
+                SessionEvent::TrialFinished { .. } => "finished",
+                _ => "other",
+            })
+            .collect();
+        assert_eq!(
+            kinds,
+            [
+                "started", "learner", "finished", "started", "learner", "finished"
+            ]
+        );
+        (session.id().clone(), learner, prior)
+    };
+    let (learners, sessions) = lab(&store);
+    let session = sessions.get(&id).unwrap();
+    assert_eq!(session.view().trials, 2);
+    assert_eq!(
+        learners.view(&learner).unwrap().observations.len(),
+        prior + 2
+    );
+    let listed = session.trials(0, 10).unwrap();
+    assert_eq!(listed.iter().map(|t| t.n).collect::<Vec<_>>(), [1, 2]);
+    let (detail, trajectories) = session.trial_detail(2).unwrap();
+    assert_eq!(detail, listed[1]);
+    assert!(!trajectories.planned.times.is_empty());
+    assert_eq!(
+        trajectories.planned.times.len(),
+        trajectories.planned.positions_in_world.len()
+    );
+    assert!(trajectories.unreactive.is_some());
+    assert!(matches!(
+        session.trial_detail(3),
+        Err(SessionError::NotFound(_))
+    ));
+    assert_eq!(session.run_one().unwrap().n, 3, "numbering continues");
+}
+
+#[test]
+fn one_run_at_a_time_and_a_stop_ends_it_after_a_trial() {
+    let store = Arc::new(Store::in_memory().unwrap());
+    let (_, sessions) = lab(&store);
+    let session = sessions.create(spec("wooden-box")).unwrap();
+    let run = session.start_run(1000).unwrap();
+    assert!(matches!(session.start_run(1), Err(SessionError::Busy(_))));
+    assert!(matches!(session.run_one(), Err(SessionError::Busy(_))));
+    assert!(matches!(
+        sessions.delete(session.id()),
+        Err(SessionError::Busy(_))
+    ));
+    while session.run(&run.id).unwrap().completed < 2 {
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    assert!(session.stop_run(&run.id).unwrap().stop_requested);
+    let ended = wait_until_idle(&session, &run.id);
+    assert_eq!(ended.state, RunState::Stopped);
+    assert!((2..1000).contains(&ended.completed), "{ended:?}");
+    assert_eq!(
+        store.run_trial_count(run.id.as_str()).unwrap(),
+        ended.completed
+    );
+    assert_eq!(
+        store.runs(session.id().as_str()).unwrap()[0].state,
+        "stopped"
+    );
+    assert_eq!(session.view().active_run, None);
+    let again = session.start_run(1).unwrap();
+    assert_eq!(
+        wait_until_idle(&session, &again.id).state,
+        RunState::Finished
+    );
+    assert!(matches!(
+        session.start_run(0),
+        Err(SessionError::Invalid(_))
+    ));
+    sessions.delete(session.id()).unwrap();
+    assert!(sessions.is_empty());
+    assert_eq!(store.trial_count(session.id().as_str()).unwrap(), 0);
+}
+
+#[test]
+fn refused_sessions_leave_nothing_behind() {
+    let store = Arc::new(Store::in_memory().unwrap());
+    let (learners, sessions) = lab(&store);
+    assert!(matches!(
+        sessions.create(spec("no-such-scene")),
+        Err(SessionError::Invalid(_))
+    ));
+    let mut bad = spec("wooden-box");
+    bad.settings.learner.kernel_widths = Some(vec![0.1]);
+    assert!(matches!(
+        sessions.create(bad),
+        Err(SessionError::Invalid(_))
+    ));
+    assert!(sessions.is_empty());
+    assert!(learners.is_empty());
+    assert!(store.sessions().unwrap().is_empty());
+}
