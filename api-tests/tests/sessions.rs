@@ -101,6 +101,14 @@ fn a_session_runs_trials_streams_them_and_keeps_every_acknowledged_one_through_k
     );
     assert!(streamed.iter().any(|e| e["type"] == "trial_started"));
     assert!(streamed.iter().any(|e| e["type"] == "learner_updated"));
+    let rrd = dir.path().join("recordings").join(format!("{id}.rrd"));
+    let (_, shown) = s.get(&format!("/api/sessions/{id}"));
+    assert_eq!(
+        shown["recording"].as_str().map(std::path::PathBuf::from),
+        Some(rrd.clone())
+    );
+    let recorded = std::fs::metadata(&rrd).expect("the session's .rrd").len();
+    assert!(recorded > 10_000, "{recorded} bytes after three trials");
     let (_, detail) = s.get(&format!("/api/sessions/{id}/trials/2"));
     assert!(
         !detail["trajectories"]["planned"]["times"]
@@ -134,6 +142,11 @@ fn a_session_runs_trials_streams_them_and_keeps_every_acknowledged_one_through_k
     let stopped = wait_for_run(&s, &run_path, |r| r["state"] != "running");
     assert_eq!(stopped["state"], "stopped", "{stopped}");
     assert!(stopped["completed"].as_u64().unwrap() < 40);
+    let grown = std::fs::metadata(&rrd).unwrap().len();
+    assert!(
+        grown > recorded,
+        "the recording grows with the trials: {recorded} → {grown}"
+    );
     let progress = read_until(&mut socket, "run_progress", 1);
     assert!(progress.iter().any(|e| e["type"] == "run_progress"));
 
@@ -147,6 +160,13 @@ fn a_session_runs_trials_streams_them_and_keeps_every_acknowledged_one_through_k
     s.kill();
 
     let s = Server::start(dir.path());
+    assert!(
+        dir.path()
+            .join("recordings")
+            .join(format!("{id}.2.rrd"))
+            .exists(),
+        "after a restart the session records into a new file beside the old one"
+    );
     let (status, run) = s.get(&killed_path);
     assert_eq!(status, 200, "{run}");
     assert_eq!(run["state"], "interrupted", "{run}");

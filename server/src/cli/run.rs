@@ -1,5 +1,5 @@
 //! `grasplab run`: a headless grasp session — the same loop the server runs — with a progress
-//! bar, committed to a data directory and summarised as a table.
+//! bar, committed to a data directory, recorded for Rerun and summarised as a table.
 
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -118,6 +118,9 @@ pub fn run(args: &RunArgs) -> anyhow::Result<String> {
     }
     bar.finish_and_clear();
     report += &summary(&trials);
+    if let Some(path) = session.view().recording {
+        report += &format!("Rerun recording: {}\n", path.display());
+    }
     Ok(report)
 }
 

@@ -101,6 +101,9 @@ pub struct SessionOut {
     pub active_run: Option<String>,
     /// Every run, oldest first.
     pub runs: Vec<RunOut>,
+    /// The Rerun recording (`.rrd`) this server process writes the session's trials to, relative
+    /// to nothing: the path on the server's disk (under `<data dir>/recordings/`).
+    pub recording: Option<String>,
 }
 
 /// Body of `POST /api/sessions/{id}/runs`.
@@ -249,6 +252,7 @@ fn session_out(v: &SessionView) -> SessionOut {
         trials: v.trials,
         active_run: v.active_run.as_ref().map(|r| r.to_string()),
         runs: v.runs.iter().map(run_out).collect(),
+        recording: v.recording.as_ref().map(|p| p.display().to_string()),
     }
 }
 

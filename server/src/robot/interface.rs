@@ -78,4 +78,11 @@ pub trait Robot: Send + Sync {
     /// Puts the scene back for a new trial; `seed` draws the object placement (and, in
     /// simulation, the sensor noise).
     fn reset(&self, seed: u64) -> Result<(), RobotError>;
+
+    /// The robot's kinematic model, when the backend has one: telemetry draws its links from it
+    /// without knowing the backend. (The ground truth of a trial — link and object poses over
+    /// time — is in its [`TrialOutcome`]'s samples.)
+    fn robot_model(&self) -> Option<&super::model::RobotModel> {
+        None
+    }
 }

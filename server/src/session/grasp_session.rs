@@ -11,16 +11,22 @@ use tokio::sync::broadcast;
 use super::error::SessionError;
 use super::events::{EVENT_BUFFER, SessionEvent};
 use super::robot_factory::Backend;
+use super::single_trial::Executed;
 use super::single_trial::observe_plan_execute;
 use super::spec::{RunId, SessionId, SessionSettings, trial_seed};
 use super::trial_record::{
     Selection, TRAJECTORY_ENCODING, Timings, TrialRecord, TrialTrajectories,
 };
 use crate::lab::{LearnerId, Learners};
+use crate::learner::Suggestion;
 use crate::motion::{GraspSkill, PlanParams};
 use crate::robot::{Robot, SimParams};
 use crate::scene::Scene;
 use crate::store::{RunRecord, SessionRecord, Store, TrialRow, now_rfc3339};
+use crate::telemetry::{LearnerFrame, SessionRecording, SessionTrialFrame};
+
+/// Grid points per axis of the merit landscape (grasp x against y) logged per trial.
+const MERIT_RESOLUTION: usize = 32;
 
 /// A run's state as stored and shown.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -104,6 +110,8 @@ pub struct SessionView {
     pub active_run: Option<RunId>,
     /// Every run, oldest first.
     pub runs: Vec<RunView>,
+    /// The Rerun recording this process writes the session's trials to, if any.
+    pub recording: Option<std::path::PathBuf>,
 }
 
 struct ActiveRun {
@@ -132,6 +140,7 @@ pub struct GraspSession {
     committed: AtomicU32,
     active: Mutex<Option<ActiveRun>>,
     runs: Mutex<Vec<RunView>>,
+    recording: Option<SessionRecording>,
 }
 
 /// The parts a session is built from.
@@ -144,6 +153,7 @@ pub(super) struct SessionParts {
     pub robot: Box<dyn Robot>,
     pub committed: u32,
     pub runs: Vec<RunView>,
+    pub recording: Option<SessionRecording>,
 }
 
 fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
@@ -172,6 +182,7 @@ impl GraspSession {
             committed: AtomicU32::new(parts.committed),
             active: Mutex::new(None),
             runs: Mutex::new(parts.runs),
+            recording: parts.recording,
         }
     }
 
@@ -214,6 +225,7 @@ impl GraspSession {
             trials: self.committed.load(Ordering::SeqCst),
             active_run: lock(&self.active).as_ref().map(|a| a.id.clone()),
             runs: lock(&self.runs).clone(),
+            recording: self.recording.as_ref().map(|r| r.path().to_path_buf()),
         }
     }
 
@@ -359,6 +371,9 @@ impl GraspSession {
             TRAJECTORY_ENCODING,
             &trajectories.encode(),
         )?;
+        if let Some(recording) = &self.recording {
+            self.record(recording, n, &executed, &suggestion);
+        }
         self.emit(SessionEvent::LearnerUpdated {
             session: self.id.to_string(),
             learner: self.learner.to_string(),
@@ -366,6 +381,54 @@ impl GraspSession {
             best_mean: view.best.map(|(_, mean)| mean),
         });
         Ok(record)
+    }
+
+    /// Logs a committed trial to the session's recording. A recording that fails is logged and
+    /// the trial stands: telemetry never undoes a committed trial.
+    fn record(&self, recording: &SessionRecording, n: u32, executed: &Executed, s: &Suggestion) {
+        let space = self.scene.grasp_space();
+        let candidates: Vec<(nalgebra::Point3<f64>, f64)> = s
+            .candidates
+            .iter()
+            .filter_map(|m| {
+                <[f64; 6]>::try_from(m.x.as_slice())
+                    .ok()
+                    .map(|x| (x, m.merit))
+            })
+            .map(|(x, merit)| {
+                let world_from_hand =
+                    executed.observation.world_from_object * space.object_from_hand(&x);
+                (
+                    nalgebra::Point3::from(world_from_hand.translation.vector),
+                    merit,
+                )
+            })
+            .collect();
+        let landscape = self
+            .learners
+            .landscape(&self.learner, &[0, 1], MERIT_RESOLUTION, None)
+            .map_err(|e| tracing::warn!(session = %self.id, "merit landscape: {e}"))
+            .ok();
+        let frame = SessionTrialFrame {
+            n,
+            observation: &executed.observation,
+            plan: &executed.planned.attempt.plan,
+            unreactive_plan: executed.planned.attempt.unreactive_plan.as_ref(),
+            outcome: &executed.outcome,
+            learner: LearnerFrame {
+                reward: executed.outcome.reward,
+                mean: s.mean,
+                std: s.std,
+                exploitation: s.exploitation,
+                candidates_in_world: &candidates,
+                merit_grid: landscape
+                    .as_ref()
+                    .map(|l| (MERIT_RESOLUTION, l.merit.as_slice())),
+            },
+        };
+        if let Err(e) = recording.log_trial(&frame) {
+            tracing::warn!(session = %self.id, n, "recording the trial: {e:#}");
+        }
     }
 
     /// Starts a background run of `trials` trials on a thread of its own; refused while another

@@ -2,6 +2,7 @@
 //! (runs cut off by a crash are marked interrupted first).
 
 use std::collections::BTreeMap;
+use std::path::PathBuf;
 use std::sync::{Arc, RwLock};
 
 use super::attempt::load_scene_skill;
@@ -13,6 +14,7 @@ use super::spec::{SessionId, SessionSettings, SessionSpec, trial_seed};
 use crate::lab::{CreateLearner, LabError, LearnerId, Learners};
 use crate::scene::{Scene, SceneLibrary, SceneName};
 use crate::store::{SessionRecord, Store, now_rfc3339};
+use crate::telemetry::SessionRecording;
 
 /// Every hosted session.
 pub struct Sessions {
@@ -21,7 +23,13 @@ pub struct Sessions {
     scenes: Arc<SceneLibrary>,
     factory: Arc<dyn RobotFactory>,
     hosted: RwLock<BTreeMap<SessionId, Arc<GraspSession>>>,
+    /// Where session recordings go: `recordings/` in the store's data directory (none for an
+    /// in-memory store).
+    recordings: Option<PathBuf>,
 }
+
+/// The directory of session recordings inside the data directory.
+pub const RECORDINGS_DIR: &str = "recordings";
 
 impl Sessions {
     /// Marks the runs a crash cut off as interrupted, then rebuilds every stored session (its
@@ -46,6 +54,7 @@ impl Sessions {
             scenes,
             factory,
             hosted: RwLock::new(BTreeMap::new()),
+            recordings: store.data_dir().map(|d| d.join(RECORDINGS_DIR)),
         };
         for record in store.sessions()? {
             let id = record.id.clone();
@@ -71,6 +80,7 @@ impl Sessions {
             .build(backend, &scene, trial_seed(record.seed, 1))
             .map_err(|e| SessionError::Setup(e.to_string()))?;
         let parts = SessionParts {
+            recording: self.recording(&record, &scene, robot.as_ref()),
             committed: self.store.trial_count(&record.id)?,
             runs: stored_runs(&self.store, &record.id)?,
             record,
@@ -85,6 +95,20 @@ impl Sessions {
             self.store.clone(),
             self.learners.clone(),
         ))
+    }
+
+    /// Opens the session's recording; one that cannot be opened is logged and the session runs
+    /// without it.
+    fn recording(
+        &self,
+        record: &SessionRecord,
+        scene: &Scene,
+        robot: &dyn crate::robot::Robot,
+    ) -> Option<SessionRecording> {
+        let dir = self.recordings.as_ref()?;
+        SessionRecording::create(dir, &record.id, &record.scene, scene, robot.robot_model())
+            .map_err(|e| tracing::warn!(session = %record.id, "no recording: {e:#}"))
+            .ok()
     }
 
     fn scene(&self, name: &str) -> Result<Scene, SessionError> {
@@ -156,8 +180,10 @@ impl Sessions {
             let _ = self.learners.delete(&learner_id);
             return Err(e.into());
         }
+        let recording = self.recording(&record, &scene, robot.as_ref());
         let session = Arc::new(GraspSession::new(
             SessionParts {
+                recording,
                 record,
                 backend: spec.backend,
                 settings: spec.settings,

@@ -73,8 +73,15 @@ fn trials_are_told_committed_and_reported_and_survive_a_reload() {
         let prior = learners.view(&learner).unwrap().observations.len();
         assert!(prior > 0, "the demonstrated grasps are the prior data");
         let mut events = session.subscribe();
+        let rrd = session.view().recording.expect("a file store records");
+        assert!(rrd.starts_with(dir.path().join(RECORDINGS_DIR)));
+        let before = std::fs::metadata(&rrd).unwrap().len();
         let first = session.run_one().unwrap();
         let second = session.run_one().unwrap();
+        assert!(
+            std::fs::metadata(&rrd).unwrap().len() > before,
+            "trials are recorded"
+        );
         assert_eq!((first.n, second.n), (1, 2));
         assert_eq!(first.seed, trial_seed(3, 1));
         assert!(session.scene().grasp_space().contains(&first.grasp));

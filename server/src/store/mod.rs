@@ -52,6 +52,7 @@ pub enum StoreError {
 #[derive(Debug)]
 pub struct Store {
     conn: Mutex<rusqlite::Connection>,
+    data_dir: Option<std::path::PathBuf>,
 }
 
 /// File name of the database inside the data directory.
@@ -66,7 +67,15 @@ impl Store {
             source,
         })?;
         let conn = rusqlite::Connection::open(data_dir.join(DB_FILE))?;
-        Self::setup(conn)
+        let mut store = Self::setup(conn)?;
+        store.data_dir = Some(data_dir.to_path_buf());
+        Ok(store)
+    }
+
+    /// The data directory of a database opened from one (none in memory): where the files
+    /// that belong with the database, such as session recordings, go.
+    pub fn data_dir(&self) -> Option<&Path> {
+        self.data_dir.as_deref()
     }
 
     /// An in-memory database, for tests.
@@ -82,6 +91,7 @@ impl Store {
         migrations::migrate(&mut conn)?;
         Ok(Self {
             conn: Mutex::new(conn),
+            data_dir: None,
         })
     }
 

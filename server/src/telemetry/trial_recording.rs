@@ -39,16 +39,16 @@ pub fn write_trial(path: &Path, recording: &TrialRecording<'_>) -> anyhow::Resul
     Ok(())
 }
 
-fn quaternion(pose: &Isometry3<f64>) -> Quaternion {
+pub(super) fn quaternion(pose: &Isometry3<f64>) -> Quaternion {
     let q = pose.rotation.quaternion();
     Quaternion::from_xyzw([q.i as f32, q.j as f32, q.k as f32, q.w as f32])
 }
 
-fn position(p: &Vector3<f64>) -> [f32; 3] {
+pub(super) fn position(p: &Vector3<f64>) -> [f32; 3] {
     [p.x as f32, p.y as f32, p.z as f32]
 }
 
-fn transform(pose: &Isometry3<f64>) -> Transform3D {
+pub(super) fn transform(pose: &Isometry3<f64>) -> Transform3D {
     Transform3D::from_translation_rotation(position(&pose.translation.vector), quaternion(pose))
 }
 
@@ -115,7 +115,7 @@ fn log_shape(
 }
 
 /// Logs the collision geometry of every URDF link under `world/robot/<link>` (static).
-fn log_robot(rec: &RecordingStream, model: &RobotModel) -> anyhow::Result<()> {
+pub(super) fn log_robot(rec: &RecordingStream, model: &RobotModel) -> anyhow::Result<()> {
     let colour = Color::from_rgb(190, 190, 200);
     for link in &model.urdf().links {
         for (i, collision) in link.collision.iter().enumerate() {
@@ -143,19 +143,17 @@ fn log_robot(rec: &RecordingStream, model: &RobotModel) -> anyhow::Result<()> {
     Ok(())
 }
 
-fn path_strip(plan: &Plan) -> Vec<[f32; 3]> {
+pub(super) fn path_strip(plan: &Plan) -> Vec<[f32; 3]> {
     plan.world_from_hand
         .iter()
         .map(|p| position(&p.translation.vector))
         .collect()
 }
 
-/// Logs everything in `recording` to `rec`.
-pub fn log_trial(rec: &RecordingStream, recording: &TrialRecording<'_>) -> anyhow::Result<()> {
-    let scene = recording.scene;
-    let outcome = recording.outcome;
+/// Logs the world's axes, the table and every object's parts (static; the objects' poses are
+/// the caller's): target orange, clutter blue-grey.
+pub(super) fn log_scene(rec: &RecordingStream, scene: &Scene) -> anyhow::Result<()> {
     rec.log_static("world", &rerun::ViewCoordinates::RIGHT_HAND_Z_UP())?;
-
     let table = scene.table();
     log_shape(
         rec,
@@ -176,6 +174,16 @@ pub fn log_trial(rec: &RecordingStream, recording: &TrialRecording<'_>) -> anyho
             let entity = format!("world/objects/{}/part{p}", object.name());
             log_shape(rec, &entity, &part.shape, &part.object_from_part, colour)?;
         }
+    }
+    Ok(())
+}
+
+/// Logs everything in `recording` to `rec`.
+pub fn log_trial(rec: &RecordingStream, recording: &TrialRecording<'_>) -> anyhow::Result<()> {
+    let scene = recording.scene;
+    let outcome = recording.outcome;
+    log_scene(rec, scene)?;
+    for (index, object) in scene.objects().iter().enumerate() {
         let entity = format!("world/objects/{}", object.name());
         rec.log_static(
             entity,
@@ -185,6 +193,7 @@ pub fn log_trial(rec: &RecordingStream, recording: &TrialRecording<'_>) -> anyho
     if let Some(model) = recording.model {
         log_robot(rec, model)?;
     }
+
     if let Some(observation) = recording.observation {
         let strips: Vec<[[f32; 3]; 2]> = observation
             .ecvds_in_world

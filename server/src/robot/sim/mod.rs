@@ -132,6 +132,10 @@ impl Robot for SimRobot {
         trial_runner::run(&setup, attempt)
     }
 
+    fn robot_model(&self) -> Option<&RobotModel> {
+        Some(&self.model)
+    }
+
     fn reset(&self, seed: u64) -> Result<(), RobotError> {
         let mut state = self.lock();
         state.seed = seed;
