@@ -414,6 +414,15 @@ pub async fn merit(
     ApiQuery(q): ApiQuery<MeritQuery>,
 ) -> Result<Json<MeritSlice>, ApiError> {
     let id = LearnerId::parse(&id)?;
+    merit_slice(&state, id, q).await
+}
+
+/// The merit slice of learner `id` for query `q` (the learner and the session routes share it).
+pub(super) async fn merit_slice(
+    state: &AppState,
+    id: LearnerId,
+    q: MeritQuery,
+) -> Result<Json<MeritSlice>, ApiError> {
     let dim = state.learners.view(&id)?.record.bounds.dim();
     let dims = match &q.dims {
         Some(text) => parse_list::<usize>("dims", text)?,

@@ -111,6 +111,8 @@ fn routes() -> OpenApiRouter<AppState> {
         .routes(routes!(sessions::get_run))
         .routes(routes!(sessions::stop_run))
         .routes(routes!(sessions::events))
+        .routes(routes!(sessions::merit))
+        .routes(routes!(sessions::upload_grasps))
 }
 
 /// The OpenAPI document of every route.
@@ -214,6 +216,8 @@ mod tests {
             "/api/sessions/{id}/runs/{run}",
             "/api/sessions/{id}/runs/{run}/stop",
             "/api/sessions/{id}/events",
+            "/api/sessions/{id}/merit",
+            "/api/sessions/{id}/grasps",
         ] {
             assert!(paths.contains_key(p), "missing {p}");
         }

@@ -15,9 +15,11 @@ use utoipa::ToSchema;
 use super::AppState;
 use super::error::{ApiError, ErrorBody};
 use super::json::{ApiJson, ApiQuery};
+use super::learners::{MeritQuery, MeritSlice, merit_slice};
+use crate::scene::parse_demonstrated_grasps;
 use crate::session::{
     Backend, LearnerOptions, RunId, RunView, SessionEvent, SessionId, SessionSettings, SessionSpec,
-    SessionView, TrialRecord, TrialTrajectories,
+    SessionView, TrialRecord, TrialTrajectories, UploadedGrasp,
 };
 
 /// Most trials one page lists.
@@ -178,6 +180,8 @@ pub struct TrialOut {
     pub pose_support: f64,
     /// The learner observation this trial told.
     pub observation_seq: i64,
+    /// Whether the grasp was uploaded to be measured rather than chosen by the learner.
+    pub uploaded: bool,
     /// Timings.
     pub timings: TimingsOut,
     /// Commit time (RFC 3339 UTC).
@@ -281,6 +285,7 @@ fn trial_out(t: &TrialRecord) -> TrialOut {
         reverse_check_hit: t.reverse_check_hit,
         pose_support: t.pose_support,
         observation_seq: t.observation_seq,
+        uploaded: t.uploaded,
         timings: TimingsOut {
             ask: tm.ask,
             observe: tm.observe,
@@ -481,6 +486,105 @@ pub async fn stop_run(
     Ok(Json(run_out(&state.sessions.get(&id)?.stop_run(&run)?)))
 }
 
+/// One demonstrated grasp of an upload.
+#[derive(Debug, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct GraspIn {
+    /// `[x, y, z, rx, ry, rz]` in the object frame (m, rad), inside the scene's grasp space.
+    pub x: [f64; 6],
+    /// Its reward in [0, 1]; leave it out to have the session run the grasp on its robot and
+    /// tell the measured reward.
+    pub reward: Option<f64>,
+}
+
+/// JSON body of `POST /api/sessions/{id}/grasps`.
+#[derive(Debug, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct UploadGraspsRequest {
+    /// The grasps, at least one.
+    pub grasps: Vec<GraspIn>,
+}
+
+/// What an upload of grasps did.
+#[derive(Debug, Serialize, ToSchema)]
+pub struct GraspUploadOut {
+    /// Grasps with rewards told to the learner as prior data.
+    pub told: usize,
+    /// The trials run for grasps without a reward (committed, marked `uploaded`).
+    pub trials: Vec<TrialOut>,
+}
+
+/// Upload demonstrated grasps that join the learner's data. JSON (`{"grasps": [{"x": [...],
+/// "reward": r}]}`) or CSV (`text/csv`, the scene format: header `x,y,z,rx,ry,rz,reward`).
+/// A grasp with a reward is told as prior data; a JSON grasp without one is run on the session's
+/// robot first (a committed trial) and told its measured reward. Every grasp is checked before
+/// anything changes.
+#[utoipa::path(post, path = "/api/sessions/{id}/grasps", tag = "sessions",
+    params(("id" = String, Path, description = "Session id")),
+    request_body(content = UploadGraspsRequest, content_type = "application/json"),
+    responses((status = 200, body = GraspUploadOut), (status = 404, body = ErrorBody),
+              (status = 409, description = "A run is active", body = ErrorBody),
+              (status = 422, body = ErrorBody)))]
+pub async fn upload_grasps(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+    headers: axum::http::HeaderMap,
+    body: axum::body::Bytes,
+) -> Result<Json<GraspUploadOut>, ApiError> {
+    let id = SessionId::parse(&id)?;
+    let csv = headers
+        .get(axum::http::header::CONTENT_TYPE)
+        .and_then(|v| v.to_str().ok())
+        .is_some_and(|v| v.starts_with("text/csv"));
+    let grasps: Vec<UploadedGrasp> = if csv {
+        let text = std::str::from_utf8(&body)
+            .map_err(|_| ApiError::bad_request("unreadable_body", "the CSV is not UTF-8"))?;
+        parse_demonstrated_grasps(text)
+            .map_err(|e| ApiError::invalid(format!("grasps CSV: {e}")))?
+            .into_iter()
+            .map(|g| UploadedGrasp {
+                params: g.params,
+                reward: Some(g.reward),
+            })
+            .collect()
+    } else {
+        let req: UploadGraspsRequest = serde_json::from_slice(&body)
+            .map_err(|e| ApiError::invalid(format!("grasps body: {e}")))?;
+        req.grasps
+            .into_iter()
+            .map(|g| UploadedGrasp {
+                params: g.x,
+                reward: g.reward,
+            })
+            .collect()
+    };
+    if grasps.is_empty() {
+        return Err(ApiError::invalid("grasps: at least one grasp is needed"));
+    }
+    let session = state.sessions.get(&id)?;
+    let upload = tokio::task::spawn_blocking(move || session.add_grasps(&grasps)).await??;
+    Ok(Json(GraspUploadOut {
+        told: upload.told,
+        trials: upload.trials.iter().map(trial_out).collect(),
+    }))
+}
+
+/// μ, σ and M of the session's learner on a 1-D or 2-D slice through the grasp space
+/// (dimensions 0–5 are x, y, z, rx, ry, rz; default `0,1` through the best observation).
+#[utoipa::path(get, path = "/api/sessions/{id}/merit", tag = "sessions",
+    params(("id" = String, Path, description = "Session id"), MeritQuery),
+    responses((status = 200, body = MeritSlice), (status = 404, body = ErrorBody),
+              (status = 422, body = ErrorBody)))]
+pub async fn merit(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+    ApiQuery(q): ApiQuery<MeritQuery>,
+) -> Result<Json<MeritSlice>, ApiError> {
+    let id = SessionId::parse(&id)?;
+    let learner = state.sessions.learner(&id)?;
+    merit_slice(&state, learner, q).await
+}
+
 /// The session's events as a WebSocket of JSON text frames, each an object with a `type`:
 /// `trial_started` {session, n, run}, `trial_finished` {session, trial: the trial summary},
 /// `trial_failed` {session, n, error}, `learner_updated` {session, learner, observations,
@@ -609,6 +713,59 @@ mod tests {
         assert_eq!(s, StatusCode::NOT_FOUND);
         let (s, _) = send(&app, "GET", &format!("/api/sessions/{id}/runs/nope"), "").await;
         assert_eq!(s, StatusCode::NOT_FOUND);
+        let (s, m) = send(
+            &app,
+            "GET",
+            &format!("/api/sessions/{id}/merit?dims=3,5&resolution=4"),
+            "",
+        )
+        .await;
+        assert_eq!(s, StatusCode::OK, "{m}");
+        assert_eq!(
+            (m["dims"].clone(), m["merit"].as_array().unwrap().len()),
+            (serde_json::json!([3, 5]), 16)
+        );
+        let (s, m) = send(&app, "GET", &format!("/api/sessions/{id}/merit?dims=6"), "").await;
+        assert_eq!(s, StatusCode::UNPROCESSABLE_ENTITY, "{m}");
+        let before = l["observation_count"].as_u64().unwrap();
+        let grasps = format!("/api/sessions/{id}/grasps");
+        let (s, v) = send(&app, "POST", &grasps, r#"{"grasps": [{"x": [0, 0, 0.1, 0, 0, 0], "reward": 0.5}, {"x": [9, 0, 0.1, 0, 0, 0], "reward": 0.5}]}"#).await;
+        assert_eq!(s, StatusCode::UNPROCESSABLE_ENTITY, "{v}");
+        assert!(v["message"].as_str().unwrap().contains("grasps[1]"), "{v}");
+        let (s, v) = send(
+            &app,
+            "POST",
+            &grasps,
+            r#"{"grasps": [{"x": [0, 0, 0.1, 0, 0, 0], "reward": 1.5}]}"#,
+        )
+        .await;
+        assert_eq!(s, StatusCode::UNPROCESSABLE_ENTITY, "{v}");
+        let (_, l) = send(&app, "GET", &format!("/api/learners/{learner}"), "").await;
+        assert_eq!(
+            l["observation_count"].as_u64().unwrap(),
+            before,
+            "refused uploads change nothing"
+        );
+        let (s, v) = send(
+            &app,
+            "POST",
+            &grasps,
+            r#"{"grasps": [{"x": [0, 0, 0.1, 0, 0, 0], "reward": 0.5}]}"#,
+        )
+        .await;
+        assert_eq!((s, v["told"].as_u64()), (StatusCode::OK, Some(1)), "{v}");
+        let mut csv = super::super::test_support::request(
+            "POST",
+            &grasps,
+            "x,y,z,rx,ry,rz,reward\n0.01,0,0.1,0,0,0,0.25\n",
+        );
+        csv.headers_mut()
+            .insert("content-type", "text/csv".parse().unwrap());
+        let (s, v) = super::super::test_support::call(&app, csv).await;
+        assert_eq!((s, v["told"].as_u64()), (StatusCode::OK, Some(1)), "{v}");
+        let (_, l) = send(&app, "GET", &format!("/api/learners/{learner}"), "").await;
+        assert_eq!(l["observation_count"].as_u64().unwrap(), before + 2);
+        assert_eq!(l["observations"][before as usize + 1]["source"], "prior");
         let (s, _) = send(&app, "DELETE", &format!("/api/sessions/{id}"), "").await;
         assert_eq!(s, StatusCode::NO_CONTENT);
         let (s, _) = send(&app, "GET", &format!("/api/learners/{learner}"), "").await;

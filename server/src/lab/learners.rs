@@ -192,13 +192,25 @@ impl Learners {
 
     /// Records a trial's reward: validated, committed to the store, then learned.
     pub fn tell(&self, id: &LearnerId, x: &[f64], reward: f64) -> Result<LearnerView, LabError> {
+        self.tell_from(id, x, reward, ObservationSource::Trial)
+    }
+
+    /// Like [`tell`](Self::tell), recording where the observation came from (`Prior` for
+    /// demonstrated grasps added later).
+    pub fn tell_from(
+        &self,
+        id: &LearnerId,
+        x: &[f64],
+        reward: f64,
+        source: ObservationSource,
+    ) -> Result<LearnerView, LabError> {
         let h = self.get(id)?;
         let mut hosted = write(&h);
         // Validate on a throw-away check first so that a refused tell writes nothing.
         Learner::check_observation(hosted.learner.bounds(), x, reward)?;
-        let seq =
-            self.store
-                .append_observation(id.as_str(), x, reward, ObservationSource::Trial)?;
+        let seq = self
+            .store
+            .append_observation(id.as_str(), x, reward, source)?;
         hosted
             .learner
             .tell(x, reward)
@@ -207,10 +219,18 @@ impl Learners {
             seq,
             x: x.to_vec(),
             reward,
-            source: ObservationSource::Trial,
+            source,
             created_at: now_rfc3339(),
         });
         Ok(hosted.view())
+    }
+
+    /// The posterior mean μ(x) and latent standard deviation σ(x) of a learner at `x`.
+    pub fn predict(&self, id: &LearnerId, x: &[f64]) -> Result<(f64, f64), LabError> {
+        let h = self.get(id)?;
+        let hosted = read(&h);
+        Learner::check_observation(hosted.learner.bounds(), x, 0.0)?;
+        Ok(hosted.learner.predict(x))
     }
 
     /// One learner's settings and observations.

@@ -10,6 +10,7 @@ use tokio::sync::broadcast;
 
 use super::error::SessionError;
 use super::events::{EVENT_BUFFER, SessionEvent};
+use super::prior::prior_observations;
 use super::robot_factory::Backend;
 use super::single_trial::Executed;
 use super::single_trial::observe_plan_execute;
@@ -18,12 +19,31 @@ use super::trial_record::{
     Selection, TRAJECTORY_ENCODING, Timings, TrialRecord, TrialTrajectories,
 };
 use crate::lab::{LearnerId, Learners};
-use crate::learner::Suggestion;
 use crate::motion::{GraspSkill, PlanParams};
 use crate::robot::{Robot, SimParams};
+use crate::scene::DemonstratedGrasp;
 use crate::scene::Scene;
+use crate::store::ObservationSource;
 use crate::store::{RunRecord, SessionRecord, Store, TrialRow, now_rfc3339};
 use crate::telemetry::{LearnerFrame, SessionRecording, SessionTrialFrame};
+
+/// A demonstrated grasp sent by a client: object-frame parameters and, if measured, its reward.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct UploadedGrasp {
+    /// `[x, y, z, rx, ry, rz]` in the object frame (m, rad).
+    pub params: [f64; 6],
+    /// Its reward in [0, 1]; `None` to measure it on the robot.
+    pub reward: Option<f64>,
+}
+
+/// What an upload of grasps did.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GraspUpload {
+    /// Grasps with rewards told to the learner as prior data.
+    pub told: usize,
+    /// Trials run for the grasps without a reward, in order.
+    pub trials: Vec<TrialRecord>,
+}
 
 /// Grid points per axis of the merit landscape (grasp x against y) logged per trial.
 const MERIT_RESOLUTION: usize = 32;
@@ -252,6 +272,15 @@ impl GraspSession {
     /// between the two leaves an observation the learner learned from and no trial, never a
     /// trial the learner was not told.
     fn trial(&self, run: Option<&RunId>) -> Result<TrialRecord, SessionError> {
+        self.trial_of(run, None)
+    }
+
+    /// A trial of the learner's choice, or of `chosen` (an uploaded grasp to measure).
+    fn trial_of(
+        &self,
+        run: Option<&RunId>,
+        chosen: Option<[f64; 6]>,
+    ) -> Result<TrialRecord, SessionError> {
         let started = Instant::now();
         let robot = lock(&self.robot);
         let n = self.committed.load(Ordering::SeqCst) + 1;
@@ -260,7 +289,7 @@ impl GraspSession {
             n,
             run: run.map(|r| r.to_string()),
         });
-        let result = self.attempt(robot.as_ref(), n, run, started);
+        let result = self.attempt(robot.as_ref(), n, run, started, chosen);
         match &result {
             Ok(record) => {
                 self.committed.store(n, Ordering::SeqCst);
@@ -287,14 +316,38 @@ impl GraspSession {
         n: u32,
         run: Option<&RunId>,
         started: Instant,
+        chosen: Option<[f64; 6]>,
     ) -> Result<TrialRecord, SessionError> {
         let seed = trial_seed(self.record.seed, n);
         let t = Instant::now();
-        let suggestion = self.learners.ask(&self.learner)?;
+        let (grasp, selection, candidates) = match chosen {
+            Some(grasp) => (grasp, self.selection_at(&grasp)?, Vec::new()),
+            None => {
+                let s = self.learners.ask(&self.learner)?;
+                let grasp: [f64; 6] = s.x.as_slice().try_into().map_err(|_| {
+                    SessionError::Setup(format!("the learner has {} dimensions, not 6", s.x.len()))
+                })?;
+                let selection = Selection {
+                    mean: s.mean,
+                    std: s.std,
+                    merit: s.merit,
+                    exploitation: s.exploitation,
+                    converged: s.converged,
+                    maxima: s.maxima,
+                };
+                let candidates = s
+                    .candidates
+                    .iter()
+                    .filter_map(|m| {
+                        <[f64; 6]>::try_from(m.x.as_slice())
+                            .ok()
+                            .map(|x| (x, m.merit))
+                    })
+                    .collect::<Vec<_>>();
+                (grasp, selection, candidates)
+            }
+        };
         let ask_time = t.elapsed().as_secs_f64();
-        let grasp: [f64; 6] = suggestion.x.clone().try_into().map_err(|x: Vec<f64>| {
-            SessionError::Setup(format!("the learner has {} dimensions, not 6", x.len()))
-        })?;
         robot
             .reset(seed)
             .map_err(|e| SessionError::Trial(e.to_string()))?;
@@ -317,14 +370,8 @@ impl GraspSession {
             run: run.map(|r| r.to_string()),
             seed,
             grasp,
-            selection: Selection {
-                mean: suggestion.mean,
-                std: suggestion.std,
-                merit: suggestion.merit,
-                exploitation: suggestion.exploitation,
-                converged: suggestion.converged,
-                maxima: suggestion.maxima,
-            },
+            selection,
+            uploaded: chosen.is_some(),
             reward: outcome.reward,
             lifted: outcome.lift.lifted(&self.sim_params.reward),
             object_rise: outcome.lift.object_rise,
@@ -372,7 +419,7 @@ impl GraspSession {
             &trajectories.encode(),
         )?;
         if let Some(recording) = &self.recording {
-            self.record(recording, n, &executed, &suggestion);
+            self.record(recording, n, &executed, &selection, &candidates);
         }
         self.emit(SessionEvent::LearnerUpdated {
             session: self.id.to_string(),
@@ -385,17 +432,18 @@ impl GraspSession {
 
     /// Logs a committed trial to the session's recording. A recording that fails is logged and
     /// the trial stands: telemetry never undoes a committed trial.
-    fn record(&self, recording: &SessionRecording, n: u32, executed: &Executed, s: &Suggestion) {
+    fn record(
+        &self,
+        recording: &SessionRecording,
+        n: u32,
+        executed: &Executed,
+        s: &Selection,
+        candidates: &[([f64; 6], f64)],
+    ) {
         let space = self.scene.grasp_space();
-        let candidates: Vec<(nalgebra::Point3<f64>, f64)> = s
-            .candidates
+        let candidates: Vec<(nalgebra::Point3<f64>, f64)> = candidates
             .iter()
-            .filter_map(|m| {
-                <[f64; 6]>::try_from(m.x.as_slice())
-                    .ok()
-                    .map(|x| (x, m.merit))
-            })
-            .map(|(x, merit)| {
+            .map(|&(x, merit)| {
                 let world_from_hand =
                     executed.observation.world_from_object * space.object_from_hand(&x);
                 (
@@ -429,6 +477,74 @@ impl GraspSession {
         if let Err(e) = recording.log_trial(&frame) {
             tracing::warn!(session = %self.id, n, "recording the trial: {e:#}");
         }
+    }
+
+    /// The learner's view at a grasp it did not choose: μ and σ there, no maxima.
+    fn selection_at(&self, grasp: &[f64; 6]) -> Result<Selection, SessionError> {
+        let (mean, std) = self.learners.predict(&self.learner, grasp)?;
+        let merit = mean + std;
+        Ok(Selection {
+            mean,
+            std,
+            merit,
+            exploitation: if merit > 0.0 { mean / merit } else { 0.0 },
+            converged: false,
+            maxima: 0,
+        })
+    }
+
+    /// Adds demonstrated grasps to the learner's data: a grasp with a reward is told as prior
+    /// data; one without is run on the robot first (a committed trial marked `uploaded`) and
+    /// told its measured reward. Every grasp is checked before anything changes; refused while a
+    /// run is active.
+    pub fn add_grasps(&self, grasps: &[UploadedGrasp]) -> Result<GraspUpload, SessionError> {
+        let space = self.scene.grasp_space();
+        for (i, g) in grasps.iter().enumerate() {
+            if !space.contains(&g.params) {
+                return Err(SessionError::Invalid(format!(
+                    "grasps[{i}]: {:?} lies outside the scene's grasp space [{:?}, {:?}]",
+                    g.params,
+                    space.lo(),
+                    space.hi()
+                )));
+            }
+            if let Some(r) = g
+                .reward
+                .filter(|r| !(r.is_finite() && (0.0..=1.0).contains(r)))
+            {
+                return Err(SessionError::Invalid(format!(
+                    "grasps[{i}].reward: {r} is not in [0, 1]"
+                )));
+            }
+        }
+        if let Some(active) = lock(&self.active).as_ref() {
+            return Err(SessionError::Busy(format!(
+                "session {} is running {}; stop it or wait",
+                self.id, active.id
+            )));
+        }
+        let rewarded: Vec<DemonstratedGrasp> = grasps
+            .iter()
+            .filter_map(|g| {
+                g.reward.map(|reward| DemonstratedGrasp {
+                    params: g.params,
+                    reward,
+                })
+            })
+            .collect();
+        let mut told = 0;
+        for o in prior_observations(&self.scene, &rewarded)
+            .map_err(|e| SessionError::Invalid(e.to_string()))?
+        {
+            self.learners
+                .tell_from(&self.learner, &o.x, o.reward, ObservationSource::Prior)?;
+            told += 1;
+        }
+        let mut trials = Vec::new();
+        for g in grasps.iter().filter(|g| g.reward.is_none()) {
+            trials.push(self.trial_of(None, Some(g.params))?);
+        }
+        Ok(GraspUpload { told, trials })
     }
 
     /// Starts a background run of `trials` trials on a thread of its own; refused while another

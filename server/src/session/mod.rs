@@ -30,7 +30,7 @@ mod command {
 pub use attempt::{AttemptError, PlannedGrasp, load_scene_skill, plan_attempt};
 pub use error::SessionError;
 pub use events::{EVENT_BUFFER, SessionEvent};
-pub use grasp_session::{GraspSession, RunState, RunView, SessionView};
+pub use grasp_session::{GraspSession, GraspUpload, RunState, RunView, SessionView, UploadedGrasp};
 pub use prior::{PriorError, prior_observations, scene_demonstrated_grasps};
 pub use robot_factory::{Backend, BackendFactory, RobotFactory};
 pub use sessions::{RECORDINGS_DIR, Sessions};

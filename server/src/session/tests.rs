@@ -128,6 +128,29 @@ fn trials_are_told_committed_and_reported_and_survive_a_reload() {
         Err(SessionError::NotFound(_))
     ));
     assert_eq!(session.run_one().unwrap().n, 3, "numbering continues");
+    let outside = UploadedGrasp {
+        params: [9.0; 6],
+        reward: None,
+    };
+    let measure = UploadedGrasp {
+        params: listed[0].grasp,
+        reward: None,
+    };
+    assert!(matches!(
+        session.add_grasps(&[measure, outside]),
+        Err(SessionError::Invalid(_))
+    ));
+    assert_eq!(session.view().trials, 3, "a refused upload runs nothing");
+    let upload = session.add_grasps(&[measure]).unwrap();
+    assert_eq!(upload.told, 0);
+    let measured = &upload.trials[0];
+    assert_eq!(
+        (measured.n, measured.uploaded, measured.grasp),
+        (4, true, measure.params)
+    );
+    let observations = learners.view(&learner).unwrap().observations;
+    assert_eq!(observations.len(), prior + 4);
+    assert_eq!(observations[prior + 3].reward, measured.reward);
 }
 
 #[test]

@@ -54,8 +54,11 @@ pub struct TrialRecord {
     pub seed: u64,
     /// The grasp `[x, y, z, rx, ry, rz]` in the object frame (m, rad).
     pub grasp: [f64; 6],
-    /// The learner's view when it chose the grasp.
+    /// The learner's view when it chose the grasp (for an uploaded grasp: μ and σ there).
     pub selection: Selection,
+    /// Whether the grasp was uploaded to be measured rather than chosen by the learner.
+    #[serde(default)]
+    pub uploaded: bool,
     /// The reward in [0, 1].
     pub reward: f64,
     /// Whether the object rose and was held at the end of the hold.
