@@ -176,7 +176,8 @@ pub struct TrialOut {
     pub clutter_objects: Vec<String>,
     /// Whether the approach without detractors and preshaping would have hit clutter.
     pub reverse_check_hit: Option<bool>,
-    /// Fraction of the object model the pose estimate explained.
+    /// Support of the pose estimate: the sum of its matches' Tukey weights (a robust count of
+    /// the observed descriptors it explains, ≥ 0).
     pub pose_support: f64,
     /// The learner observation this trial told.
     pub observation_seq: i64,

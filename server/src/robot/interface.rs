@@ -19,7 +19,8 @@ pub struct SceneObservation {
     pub ecvds_in_world: Vec<Ecvd>,
     /// How many of `ecvds_in_world` (the last ones) were observed.
     pub observed: usize,
-    /// Fraction of the model's descriptors that the estimate explains, in [0, 1].
+    /// How well the estimate is supported: the sum of its matches' Tukey weights, a robust count
+    /// of the observed descriptors it explains (≥ 0; the pose estimate's `support`).
     pub support: f64,
 }
 

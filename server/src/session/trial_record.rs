@@ -77,7 +77,7 @@ pub struct TrialRecord {
     pub clutter_objects: Vec<String>,
     /// Whether the same approach without detractors and preshaping would have hit clutter.
     pub reverse_check_hit: Option<bool>,
-    /// Fraction of the object model the pose estimate explained.
+    /// Support of the pose estimate (sum of its matches' Tukey weights, a robust inlier count).
     pub pose_support: f64,
     /// Sequence number of the learner observation the trial told.
     pub observation_seq: i64,
