@@ -1,6 +1,7 @@
 //! The simulated grasping task as a learner meets it, through the batch runner of
 //! `bench landscape` and `demonstrations grasps`: a good grasp lifts the object, a grasp beside
-//! it does not, and a batch of trials is the same on one thread and on two.
+//! it does not, a reverse check hits clutter standing in the unreactive fingers' path, and a
+//! batch of trials is the same on one thread and on two.
 
 use grasplab::scene::{SceneLibrary, SceneName};
 use grasplab::session::trial_batch::{BatchResources, TrialJob, TrialSummary, run_batch, run_job};
@@ -22,8 +23,12 @@ fn run(task: &BatchResources, grasp: [f64; 6], seed: u64) -> TrialSummary {
 }
 
 /// Good grasps: across the box's width from above, the pinch centred on it (the simulator's own
-/// tests lift the box with it).
-const GOOD: [(&str, [f64; 6]); 1] = [("wooden-box", [0.0, -0.025, 0.14, 0.0, 0.0, 0.0])];
+/// tests lift the box with it); the watering can by its body's rim from above (0.63–0.71 over
+/// seeds 1–3).
+const GOOD: [(&str, [f64; 6]); 2] = [
+    ("wooden-box", [0.0, -0.025, 0.14, 0.0, 0.0, 0.0]),
+    ("watering-can", [0.0, -0.025, 0.18, 0.0, 0.0, 0.0]),
+];
 
 #[test]
 fn a_good_grasp_of_each_object_lifts_it() {
@@ -76,4 +81,47 @@ fn a_batch_is_the_same_on_one_thread_and_on_two() {
     let two = strip(run_batch(&task.setup(), &jobs, 2, &|_| {}));
     assert_eq!(one, two);
     assert_eq!(one[0].job, jobs[0]);
+}
+
+/// Copies the directory tree `from` into `to`.
+fn copy_tree(from: &std::path::Path, to: &std::path::Path) {
+    std::fs::create_dir_all(to).unwrap();
+    for entry in std::fs::read_dir(from).unwrap() {
+        let entry = entry.unwrap();
+        let target = to.join(entry.file_name());
+        if entry.file_type().unwrap().is_dir() {
+            copy_tree(&entry.path(), &target);
+        } else {
+            std::fs::copy(entry.path(), target).unwrap();
+        }
+    }
+}
+
+#[test]
+fn a_reverse_check_hits_clutter_standing_where_the_unreactive_fingers_pass() {
+    // The box's first demonstrated grasp, in `wooden-box-clutter` with its bottle stood up in
+    // front of the box and to its right: the approach without detractors or preshaping sweeps
+    // finger 1 through it mid-reach; in the shipped scene (bottle lying at the back) it passes.
+    let grasp = [0.0272, -0.0419, 0.1540, -0.1352, -0.0401, 0.0921];
+    let shipped = run(&load("wooden-box-clutter"), grasp, 2);
+    assert_eq!(shipped.reverse_hit, Some(false), "{shipped:?}");
+
+    let scenes = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenes");
+    let dir = tempfile::tempdir().unwrap();
+    copy_tree(&scenes, dir.path());
+    let file = dir.path().join("wooden-box-clutter.toml");
+    let text = std::fs::read_to_string(&file).unwrap();
+    let lying = "position = [0.12, 0.22, 0.03]\nrpy = [1.5708, 0.0, 0.4]";
+    assert!(text.contains(lying), "the shipped bottle's placement changed");
+    std::fs::write(
+        &file,
+        text.replace(lying, "position = [0.15, -0.12, 0.11]\nrpy = [0.0, 0.0, 0.0]"),
+    )
+    .unwrap();
+    let scene = SceneLibrary::new(dir.path(), None)
+        .load(&SceneName::new("wooden-box-clutter").unwrap())
+        .unwrap()
+        .scene;
+    let standing = run(&BatchResources::for_scene(scene).unwrap(), grasp, 2);
+    assert_eq!(standing.reverse_hit, Some(true), "{standing:?}");
 }
