@@ -112,10 +112,16 @@ fn a_reverse_check_hits_clutter_standing_where_the_unreactive_fingers_pass() {
     let file = dir.path().join("wooden-box-clutter.toml");
     let text = std::fs::read_to_string(&file).unwrap();
     let lying = "position = [0.12, 0.22, 0.03]\nrpy = [1.5708, 0.0, 0.4]";
-    assert!(text.contains(lying), "the shipped bottle's placement changed");
+    assert!(
+        text.contains(lying),
+        "the shipped bottle's placement changed"
+    );
     std::fs::write(
         &file,
-        text.replace(lying, "position = [0.15, -0.12, 0.11]\nrpy = [0.0, 0.0, 0.0]"),
+        text.replace(
+            lying,
+            "position = [0.15, -0.12, 0.11]\nrpy = [0.0, 0.0, 0.0]",
+        ),
     )
     .unwrap();
     let scene = SceneLibrary::new(dir.path(), None)
