@@ -85,6 +85,8 @@ enum Bench {
     Sim(cli::bench_sim::SimBenchArgs),
     /// A scene's reward landscape: uniform random grasps, the best re-run over seeds.
     Landscape(grasplab::session::task_command::LandscapeArgs),
+    /// Section 4.2 / Figure 12: grasp sessions per object in the cluttered scenes.
+    Grasp(cli::bench_grasp::GraspBenchArgs),
 }
 
 fn main() -> anyhow::Result<()> {
@@ -138,6 +140,12 @@ fn main() -> anyhow::Result<()> {
             which: Bench::Bandits(args),
         } => {
             print!("{}", cli::bench_bandits::run(&args)?);
+            Ok(())
+        }
+        Command::Bench {
+            which: Bench::Grasp(args),
+        } => {
+            print!("{}", cli::bench_grasp::run(&args)?);
             Ok(())
         }
         Command::Bench {

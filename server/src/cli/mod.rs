@@ -2,6 +2,7 @@
 //! library and returns what to print.
 
 pub mod bench_bandits;
+pub mod bench_grasp;
 pub mod bench_sim;
 pub mod grasp;
 pub mod run;

@@ -39,28 +39,35 @@ pub struct RunArgs {
     pub scenes_dir: Option<PathBuf>,
 }
 
+/// The sessions hosted on `data_dir` with simulated robots, as the server would host them
+/// (`scenes_dir` default: the repository's scenes/).
+pub fn open_sessions(
+    data_dir: &std::path::Path,
+    scenes_dir: Option<PathBuf>,
+) -> anyhow::Result<Sessions> {
+    let store = Arc::new(
+        Store::open(data_dir)
+            .with_context(|| format!("opening the database in {}", data_dir.display()))?,
+    );
+    let learners = Arc::new(
+        Learners::load(store.clone()).map_err(|e| anyhow::anyhow!("loading learners: {e}"))?,
+    );
+    let scenes_dir =
+        scenes_dir.unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../scenes"));
+    Ok(Sessions::load(
+        store,
+        learners,
+        Arc::new(SceneLibrary::new(scenes_dir, Some(data_dir))),
+        Arc::new(BackendFactory::default()),
+    )?)
+}
+
 /// Runs the session and returns the report: one row per trial and the summary.
 pub fn run(args: &RunArgs) -> anyhow::Result<String> {
     if args.trials == 0 {
         bail!("--trials must be at least 1");
     }
-    let store = Arc::new(
-        Store::open(&args.data_dir)
-            .with_context(|| format!("opening the database in {}", args.data_dir.display()))?,
-    );
-    let learners = Arc::new(
-        Learners::load(store.clone()).map_err(|e| anyhow::anyhow!("loading learners: {e}"))?,
-    );
-    let scenes_dir = args
-        .scenes_dir
-        .clone()
-        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../scenes"));
-    let sessions = Sessions::load(
-        store,
-        learners,
-        Arc::new(SceneLibrary::new(scenes_dir, Some(&args.data_dir))),
-        Arc::new(BackendFactory::default()),
-    )?;
+    let sessions = open_sessions(&args.data_dir, args.scenes_dir.clone())?;
     let session = sessions.create(SessionSpec {
         scene: args.scene.clone(),
         backend: Backend::Sim,

@@ -3,12 +3,14 @@
 //! trial by trial ([`GraspSession`]), every trial committed before it is reported; [`Sessions`]
 //! hosts them. Below them: turning a grasp in the object frame into the plans a robot executes
 //! ([`plan_attempt`]), one observe → plan → execute pass on any robot ([`observe_plan_execute`]),
-//! and the task batches of `bench landscape` and `demonstrations grasps`.
+//! the task batches of `bench landscape` and `demonstrations grasps`, and `bench grasp`'s
+//! sessions side by side ([`grasp_benchmark`]).
 
 mod attempt;
 pub mod demonstrated_grasps;
 mod error;
 mod events;
+pub mod grasp_benchmark;
 mod grasp_session;
 pub mod landscape;
 pub mod landscape_figures;
