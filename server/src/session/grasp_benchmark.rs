@@ -692,6 +692,11 @@ pub fn draw_figure12<DB: DrawingBackend>(
     result: &BenchmarkResult,
 ) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
     area.fill(&WHITE)?;
+    // The key goes beside the plot: inside it would hide the curves' ends.
+    let width = area.dim_in_pixel().0;
+    let (plot, key) = area.split_horizontally(width.saturating_sub(KEY_WIDTH));
+    // Label, colour, line width and dash (length, gap) of each key entry.
+    let mut entries: Vec<(String, RGBColor, u32, Option<(i32, i32)>)> = Vec::new();
     let curves: Vec<Curves> = result.objects.iter().map(ObjectResult::curves).collect();
     let horizon = curves
         .iter()
@@ -704,13 +709,13 @@ pub fn draw_figure12<DB: DrawingBackend>(
         .iter()
         .map(|o| format!("{} × {}", o.runs.len(), o.plan.object))
         .collect();
-    let mut chart = ChartBuilder::on(area)
+    let mut chart = ChartBuilder::on(&plot)
         .caption(
             format!(
-                "Expected reward of the attempted grasps ({}), mean ± 2 std over runs",
+                "Attempted grasps ({}): mean ± 2 std over runs",
                 runs.join(", ")
             ),
-            ("sans-serif", 20),
+            ("sans-serif", 18),
         )
         .margin(16)
         .x_label_area_size(48)
@@ -739,59 +744,86 @@ pub fn draw_figure12<DB: DrawingBackend>(
             upper.chain(lower).collect::<Vec<_>>(),
             colour.mix(0.15).filled(),
         )))?;
-        chart
-            .draw_series(LineSeries::new(
-                (0..c.trials.len()).map(|k| (x(k), clamp(c.mu_mean[k]))),
-                colour.stroke_width(3),
-            ))?
-            .label(format!("{}: μ of the selected grasp", o.plan.scene))
-            .legend(move |(x, y)| {
-                PathElement::new(vec![(x, y), (x + 22, y)], colour.stroke_width(3))
-            });
-        chart
-            .draw_series(DashedLineSeries::new(
-                (0..c.trials.len()).map(|k| (x(k), clamp(c.reward_mean[k]))),
-                6,
-                4,
-                colour.stroke_width(2),
-            ))?
-            .label(format!("{}: reward, mean of last {WINDOW}", o.plan.scene))
-            .legend(move |(x, y)| {
-                PathElement::new(vec![(x, y), (x + 9, y)], colour.stroke_width(2))
-            });
+        chart.draw_series(LineSeries::new(
+            (0..c.trials.len()).map(|k| (x(k), clamp(c.mu_mean[k]))),
+            colour.stroke_width(3),
+        ))?;
+        entries.push((
+            format!("{}: μ of the selected grasp", o.plan.scene),
+            colour,
+            3,
+            None,
+        ));
+        chart.draw_series(DashedLineSeries::new(
+            (0..c.trials.len()).map(|k| (x(k), clamp(c.reward_mean[k]))),
+            6,
+            4,
+            colour.stroke_width(2),
+        ))?;
+        entries.push((
+            format!("{}: reward, mean of last {WINDOW}", o.plan.scene),
+            colour,
+            2,
+            Some((6, 4)),
+        ));
         if let Some(or) = &o.oracle {
-            chart
-                .draw_series(DashedLineSeries::new(
-                    [(0.5, or.mean), (horizon + 0.5, or.mean)],
-                    2,
-                    4,
-                    colour.stroke_width(1),
-                ))?
-                .label(format!("{}: oracle {:.3}", o.plan.object, or.mean))
-                .legend(move |(x, y)| {
-                    plotters::element::DashedPathElement::new(
-                        vec![(x, y), (x + 22, y)],
-                        2,
-                        4,
-                        colour.stroke_width(1),
-                    )
-                });
+            chart.draw_series(DashedLineSeries::new(
+                [(0.5, or.mean), (horizon + 0.5, or.mean)],
+                2,
+                4,
+                colour.stroke_width(1),
+            ))?;
+            entries.push((
+                format!("{}: oracle {:.3}", o.plan.object, or.mean),
+                colour,
+                1,
+                Some((2, 4)),
+            ));
         }
     }
     let ucb = DEFAULT_SIGNAL_STD;
-    chart
-        .draw_series(DashedLineSeries::new(
-            [(0.5, ucb), (horizon + 0.5, ucb)],
-            8,
-            6,
-            BLACK.stroke_width(2),
-        ))?
-        .label(format!("merit of a point far from all data (σ_a = {ucb})"))
-        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 22, y)], BLACK.stroke_width(2)));
-    chart
+    chart.draw_series(DashedLineSeries::new(
+        [(0.5, ucb), (horizon + 0.5, ucb)],
+        8,
+        6,
+        BLACK.stroke_width(2),
+    ))?;
+    entries.push((
+        format!("merit far from all data (σ_a = {ucb})"),
+        BLACK,
+        2,
+        Some((8, 6)),
+    ));
+    // An empty chart whose series draw nothing but their key entries.
+    let mut key_chart = ChartBuilder::on(&key)
+        .margin(8)
+        .margin_top(56)
+        .build_cartesian_2d(0f64..1f64, 0f64..1f64)?;
+    for (label, colour, line, dash) in entries {
+        let style = colour.stroke_width(line);
+        let series = key_chart
+            .draw_series(std::iter::empty::<Circle<(f64, f64), i32>>())?
+            .label(label);
+        match dash {
+            None => {
+                series.legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], style));
+            }
+            Some((on, off)) => {
+                series.legend(move |(x, y)| {
+                    plotters::element::DashedPathElement::new(
+                        vec![(x, y), (x + 24, y)],
+                        on,
+                        off,
+                        style,
+                    )
+                });
+            }
+        }
+    }
+    key_chart
         .configure_series_labels()
-        .position(SeriesLabelPosition::LowerRight)
-        .background_style(WHITE.mix(0.9))
+        .position(SeriesLabelPosition::UpperLeft)
+        .background_style(WHITE)
         .border_style(RGBColor(180, 180, 180))
         .label_font(("sans-serif", 13))
         .draw()?;
@@ -800,7 +832,10 @@ pub fn draw_figure12<DB: DrawingBackend>(
 }
 
 /// Size of Figure 12, pixels.
-pub const FIGURE_SIZE: (u32, u32) = (1000, 620);
+pub const FIGURE_SIZE: (u32, u32) = (1260, 620);
+
+/// Width of the key beside Figure 12's plot, pixels.
+const KEY_WIDTH: u32 = 330;
 
 /// Writes `grasp-bench.md`, `trials.csv`, `figure12.png` and `figure12.svg` into `out_dir`
 /// (created if missing) and returns their paths.
