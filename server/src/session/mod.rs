@@ -23,12 +23,6 @@ pub mod task_command;
 pub mod trial_batch;
 mod trial_record;
 
-/// The names `task_command.rs` and `trial_batch.rs` import as `super::command::…`, kept until
-/// those commands move into the binary's `cli` module with the rest.
-mod command {
-    pub(crate) use super::single_trial::{load_scene, run_trial};
-}
-
 pub use attempt::{AttemptError, PlannedGrasp, load_scene_skill, plan_attempt};
 pub use error::SessionError;
 pub use events::{EVENT_BUFFER, SessionEvent};

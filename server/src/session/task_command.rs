@@ -7,7 +7,6 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, bail};
 use indicatif::{ProgressBar, ProgressStyle};
 
-use super::command::load_scene;
 use super::demonstrated_grasps::{
     self as demos, Demonstration, MeasuredDemonstration, SitesFile, demonstrations_csv,
 };
@@ -16,6 +15,7 @@ use super::landscape::{
     trials_csv,
 };
 use super::landscape_figures::{dimension, write_pngs};
+use super::single_trial::load_scene;
 use super::trial_batch::{
     BatchResources, BatchSetup, ClutterRates, TrialJob, TrialSummary, run_batch,
 };

@@ -12,7 +12,7 @@ use crate::robot::{RobotModel, SimParams, SimRobot, TrialOutcome};
 use crate::scene::Scene;
 
 use super::attempt::load_scene_skill;
-use super::command::run_trial;
+use super::single_trial::run_trial;
 
 /// An object that moved less than this during a trial was not moved by it, m (the settled
 /// object jitters by well under a millimetre).
