@@ -29,6 +29,13 @@ pub struct DetractorParams {
     pub finger_scale: f64,
     /// σ_c² of the finger sigmoid `ρ(1 + exp(d/σ_c²))⁻¹`, m (default `0.02`).
     pub finger_edge_length: f64,
+    /// Gain of the closing field near clutter edges relative to the opening one, 1 (default `1`;
+    /// 4 and 8 avoided no more contacts in the box scene and cost grasps near clutter).
+    pub clutter_closing: f64,
+    /// Gain of the reaching field of clutter evaluated at each fingertip, 1 (default `1`).
+    pub tip_gain: f64,
+    /// σ_d of the reaching field of clutter at the fingertips, m (default `0.05`, as at the palm).
+    pub tip_width: f64,
 }
 
 impl Default for DetractorParams {
@@ -40,8 +47,19 @@ impl Default for DetractorParams {
             finger_weight_scales: [400.0, 400.0, 1100.0],
             finger_scale: 200.0,
             finger_edge_length: 0.02,
+            clutter_closing: 1.0,
+            tip_gain: 1.0,
+            tip_width: 0.05,
         }
     }
+}
+
+// TEMPORARY tuning hook, removed before commit.
+fn env_or(name: &str, default: f64) -> f64 {
+    std::env::var(name)
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(default)
 }
 
 /// Log-weights below the largest by more than this are dropped (their weight is below e⁻²⁵,

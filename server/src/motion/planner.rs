@@ -23,8 +23,13 @@ pub struct PlanRequest<'a> {
     pub world_from_hand_start: Isometry3<f64>,
     /// The grasp pose from the learner; its palm normal (hand z) is the approach direction.
     pub world_from_hand_grasp: Isometry3<f64>,
-    /// The scene's ECVDs in the world frame (object and clutter); may be empty.
+    /// The target's (and the table's) ECVDs in the world frame; may be empty. The fingers open
+    /// around them and the preshape reads its contact planes from them.
     pub ecvds_in_world: &'a [Ecvd],
+    /// The other objects' ECVDs in the world frame ("ECVDs pertaining to the scene rather than
+    /// the object", Sec. 3.3); may be empty. The whole hand keeps clear of them and the fingers
+    /// close near them.
+    pub clutter_in_world: &'a [Ecvd],
     /// Finger proximal angles at the start, rad (default: the demonstration's first sample).
     pub finger_start: Option<&'a [f64]>,
 }
@@ -172,7 +177,21 @@ pub fn plan(
     let finger_strength = Strength::fingers(basis, &clock);
     let mut scratch = Scratch::default();
     let ecvds = request.ecvds_in_world;
-    let detract = params.detractors.filter(|_| !ecvds.is_empty());
+    let clutter = request.clutter_in_world;
+    // The hand's field (Sec. 3.3) is over every edge, the target's and the clutter's.
+    let every_edge: std::borrow::Cow<'_, [Ecvd]> = if clutter.is_empty() {
+        std::borrow::Cow::Borrowed(ecvds)
+    } else {
+        std::borrow::Cow::Owned(ecvds.iter().chain(clutter).copied().collect())
+    };
+    let detract = params.detractors.filter(|_| !every_edge.is_empty());
+    let tip_of = |pose: &Isometry3<f64>, f: usize, angle: f64| {
+        let world_from_finger = pose * hand_from_finger[f];
+        (
+            world_from_finger,
+            world_from_finger * hand.tip_in_finger(angle),
+        )
+    };
 
     let goal_rotation = request.world_from_hand_grasp.rotation;
     let mut reach_state = [DmpState::default(); 3];
@@ -228,7 +247,21 @@ pub fn plan(
         let push_in_task = match &detract {
             Some(d) if v_r > detractor::MIN_STRENGTH => {
                 let q = Point3::from(pose.translation.vector);
-                task_from_world * detractor::reaching_field(&q, ecvds, d, &mut scratch) * v_r
+                let mut push = detractor::reaching_field(&q, &every_edge, d, &mut scratch);
+                // The open fingers reach 12–15 cm beyond the palm: clutter that only they would
+                // touch pushes the hand too, through the same field evaluated at each tip.
+                if !clutter.is_empty() {
+                    let at_tips = DetractorParams {
+                        reach_width: d.tip_width,
+                        ..*d
+                    };
+                    for (f, s) in finger_state.iter().enumerate() {
+                        let (_, tip) = tip_of(&pose, f, s.y);
+                        push += detractor::reaching_field(&tip, clutter, &at_tips, &mut scratch)
+                            * d.tip_gain;
+                    }
+                }
+                task_from_world * push * v_r
             }
             _ => Vector3::zeros(),
         };
@@ -256,12 +289,21 @@ pub fn plan(
             0.0
         };
         for f in 0..fingers.len() {
+            let (world_from_finger, tip) = tip_of(&pose, f, finger_state[f].y);
+            let r: Matrix3<f64> = *world_from_finger.rotation.to_rotation_matrix().matrix();
             let open_push = match &detract {
-                Some(d) if v_f > detractor::MIN_STRENGTH => {
-                    let world_from_finger = pose * hand_from_finger[f];
-                    let tip = world_from_finger * hand.tip_in_finger(finger_state[f].y);
-                    let r: Matrix3<f64> = *world_from_finger.rotation.to_rotation_matrix().matrix();
+                Some(d) if v_f > detractor::MIN_STRENGTH && !ecvds.is_empty() => {
                     v_f * detractor::finger_field(&tip, &r, ecvds, d, &mut scratch)
+                }
+                _ => 0.0,
+            };
+            // Near clutter the fingers close instead ("a similar potential function can be
+            // employed to force the hand closed", Sec. 3.3), while the hand passes the clutter:
+            // with the reach's strength, not the fingers' late one.
+            let close_push = match &detract {
+                Some(d) if v_r > detractor::MIN_STRENGTH && !clutter.is_empty() => {
+                    v_r * d.clutter_closing
+                        * detractor::finger_field(&tip, &r, clutter, d, &mut scratch)
                 }
                 _ => 0.0,
             };
@@ -273,7 +315,7 @@ pub fn plan(
                 tau,
                 finger_goals[f],
                 finger_amplitude[f],
-                -open_push,
+                close_push - open_push,
                 params.dt,
             );
         }
@@ -446,6 +488,7 @@ mod tests {
                 world_from_hand_start: start(),
                 world_from_hand_grasp: grasp,
                 ecvds_in_world: &[],
+                clutter_in_world: &[],
                 finger_start: None,
             };
             let plan = plan(&skill, &request, &PlanParams::default(), &hand).unwrap();
@@ -471,6 +514,7 @@ mod tests {
             world_from_hand_start: start(),
             world_from_hand_grasp: grasp,
             ecvds_in_world: &[],
+            clutter_in_world: &[],
             finger_start: None,
         };
         let without = plan(
@@ -514,6 +558,68 @@ mod tests {
         assert!(dp < 1e-3 && dq < 0.01 && df < 0.01, "{dp} {dq} {df}");
     }
 
+    /// The closest any fingertip of `plan` comes to `edges`.
+    fn closest_tip(plan: &Plan, hand: &BarrettHand, edges: &[Ecvd]) -> f64 {
+        let mut closest = f64::INFINITY;
+        for (pose, angles) in plan.world_from_hand.iter().zip(&plan.finger_angles) {
+            for (f, a) in angles.iter().enumerate() {
+                let tip = pose * hand.hand_from_finger(f, plan.spread) * hand.tip_in_finger(*a);
+                for e in edges {
+                    closest = closest.min((e.position() - tip).norm());
+                }
+            }
+        }
+        closest
+    }
+
+    #[test]
+    fn clutter_keeps_the_fingertips_further_away_than_the_same_edges_on_the_target() {
+        let skill = skill();
+        let hand = BarrettHand::default();
+        let grasp = pose(
+            [0.55, 0.05, 0.20],
+            UnitQuaternion::from_euler_angles(0.0, std::f64::consts::FRAC_PI_2, 0.0),
+        );
+        let mut request = PlanRequest {
+            world_from_hand_start: start(),
+            world_from_hand_grasp: grasp,
+            ecvds_in_world: &[],
+            clutter_in_world: &[],
+            finger_start: None,
+        };
+        let bare = plan(&skill, &request, &PlanParams::default(), &hand).unwrap();
+        // A short vertical edge 3 cm beside where a fingertip passes at 40 % of the motion,
+        // further from the palm than the palm's own field reaches.
+        let k = (0.4 * bare.duration / 0.01) as usize;
+        let pose_k = bare.world_from_hand[k];
+        let tip = pose_k
+            * hand.hand_from_finger(0, bare.spread)
+            * hand.tip_in_finger(bare.finger_angles[k][0]);
+        let outward = (tip - Point3::from(pose_k.translation.vector)).normalize();
+        let at = tip + outward * 0.03;
+        let edges: Vec<Ecvd> = (-4..=4)
+            .map(|j| Ecvd::new(at + Vector3::z() * (0.01 * j as f64), Vector3::z()).unwrap())
+            .collect();
+        request.ecvds_in_world = &edges;
+        let as_target = plan(&skill, &request, &PlanParams::default(), &hand).unwrap();
+        request.ecvds_in_world = &[];
+        request.clutter_in_world = &edges;
+        let as_clutter = plan(&skill, &request, &PlanParams::default(), &hand).unwrap();
+        let (near_target, near_clutter) = (
+            closest_tip(&as_target, &hand, &edges),
+            closest_tip(&as_clutter, &hand, &edges),
+        );
+        assert!(
+            near_clutter > near_target + 0.005,
+            "clutter {near_clutter:.3} m, target {near_target:.3} m"
+        );
+        let (position, angle, _) = final_errors(&as_clutter, &grasp);
+        assert!(
+            position < 0.005 && angle < 0.05,
+            "{position} m, {angle} rad"
+        );
+    }
+
     #[test]
     fn finger_detractor_opens_the_fingers_near_edges_and_they_still_reach_their_goals() {
         let skill = skill();
@@ -534,6 +640,7 @@ mod tests {
             world_from_hand_start: start(),
             world_from_hand_grasp: grasp,
             ecvds_in_world: &ecvds,
+            clutter_in_world: &[],
             finger_start: None,
         };
         let goals = Some(vec![0.5; 3]);
@@ -600,6 +707,7 @@ mod tests {
                 world_from_hand_start: start(),
                 world_from_hand_grasp: grasp,
                 ecvds_in_world: &ecvds,
+                clutter_in_world: &[],
                 finger_start: None,
             };
             let params = PlanParams {

@@ -31,5 +31,5 @@ pub use pose_estimation::{PoseEstimate, PoseEstimationError, PoseEstimationParam
 pub use pose_evaluation::{
     POSITION_TOLERANCE, PoseEvaluation, ROTATION_TOLERANCE, evaluate_pose_estimation,
 };
-pub use representation::SceneRepresentation;
+pub use representation::{ClutterParams, SceneRepresentation};
 pub use target_pose::{TargetLocation, locate_target};

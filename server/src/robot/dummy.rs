@@ -83,9 +83,11 @@ impl Robot for DummyRobot {
     fn observe(&self) -> Result<SceneObservation, RobotError> {
         let world_from_object = self.instance().world_from_target();
         let model = object_model(self.scene.target(), self.scene.ecvd());
+        let ecvds_in_world = model.transformed(&world_from_object).ecvds().to_vec();
         Ok(SceneObservation {
             world_from_object,
-            ecvds_in_world: model.transformed(&world_from_object).ecvds().to_vec(),
+            clutter: vec![false; ecvds_in_world.len()],
+            ecvds_in_world,
             observed: 0,
             support: 1.0,
         })

@@ -19,6 +19,9 @@ pub struct SceneObservation {
     pub ecvds_in_world: Vec<Ecvd>,
     /// How many of `ecvds_in_world` (the last ones) were observed.
     pub observed: usize,
+    /// Per descriptor of `ecvds_in_world`: whether it is clutter, an observed edge of neither the
+    /// target nor the table ([`SceneRepresentation::clutter_flags`](crate::perception::SceneRepresentation::clutter_flags)).
+    pub clutter: Vec<bool>,
     /// How well the estimate is supported: the sum of its matches' Tukey weights, a robust count
     /// of the observed descriptors it explains (≥ 0; the pose estimate's `support`).
     pub support: f64,

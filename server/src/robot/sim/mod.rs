@@ -20,7 +20,8 @@ use super::interface::{GraspAttempt, Robot, RobotError, RobotKind, SceneObservat
 use super::model::RobotModel;
 use super::trial::TrialOutcome;
 use crate::perception::{
-    Observation, PoseEstimationParams, SceneRepresentation, estimate_pose, object_model,
+    ClutterParams, Observation, PoseEstimationParams, SceneRepresentation, estimate_pose,
+    object_model,
 };
 use crate::scene::{Scene, SceneInstance};
 use trial_runner::TrialSetup;
@@ -116,6 +117,7 @@ impl Robot for SimRobot {
             world_from_object: representation.world_from_object(),
             ecvds_in_world: representation.all().map(|(e, _)| *e).collect(),
             observed,
+            clutter: representation.clutter_flags(&ClutterParams::default()),
             support: estimate.support,
         })
     }
