@@ -47,6 +47,9 @@ enum Command {
     Grasp(cli::grasp::GraspArgs),
     /// Run a headless grasp session: the learner picks grasps, the simulated robot tries them.
     Run(cli::run::RunArgs),
+    /// Print the OpenAPI document of every route (the dashboard's committed copy is
+    /// `web/src/api/openapi.json`: `grasplab openapi > web/src/api/openapi.json`).
+    Openapi,
     /// Run a benchmark.
     Bench {
         #[command(subcommand)]
@@ -156,6 +159,14 @@ fn main() -> anyhow::Result<()> {
         }
         Command::Grasp(args) => {
             print!("{}", cli::grasp::grasp(&args)?);
+            Ok(())
+        }
+        Command::Openapi => {
+            println!(
+                "{}",
+                serde_json::to_string_pretty(&grasplab::http::openapi())
+                    .context("serialising the OpenAPI document")?
+            );
             Ok(())
         }
         Command::Run(args) => {

@@ -3,12 +3,14 @@
 //! Only this module knows the wire format; handlers translate DTOs to lab calls and run any
 //! blocking work (search, SQLite commits) on the blocking pool.
 
+mod dashboard;
 mod demonstrations;
 mod error;
 mod health;
 mod json;
 mod learners;
 mod motions;
+mod runs;
 mod scenes;
 mod sessions;
 #[cfg(test)]
@@ -113,6 +115,7 @@ fn routes() -> OpenApiRouter<AppState> {
         .routes(routes!(sessions::events))
         .routes(routes!(sessions::merit))
         .routes(routes!(sessions::upload_grasps))
+        .routes(routes!(runs::stop_all_runs))
 }
 
 /// The OpenAPI document of every route.
@@ -155,7 +158,7 @@ pub fn app(state: AppState) -> Router {
                 async move { axum::Json((*api).clone()) }
             }),
         )
-        .fallback(|uri: axum::http::Uri| async move { ApiError::no_route(uri.path()) })
+        .fallback(dashboard::serve)
         .layer(DefaultBodyLimit::max(MAX_BODY_BYTES))
         .layer(axum::middleware::from_fn(refuse_oversized))
         .layer(tower_http::trace::TraceLayer::new_for_http())

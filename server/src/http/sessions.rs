@@ -226,7 +226,7 @@ pub struct TrialsQuery {
     pub limit: Option<u32>,
 }
 
-fn run_out(r: &RunView) -> RunOut {
+pub(super) fn run_out(r: &RunView) -> RunOut {
     RunOut {
         id: r.id.to_string(),
         requested: r.requested,
