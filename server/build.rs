@@ -94,8 +94,8 @@ fn write_asset_table(dir: &Path) {
         ));
     }
     table.push(']');
-    let target = PathBuf::from(std::env::var("OUT_DIR").expect("set by cargo"))
-        .join("dashboard_assets.rs");
+    let target =
+        PathBuf::from(std::env::var("OUT_DIR").expect("set by cargo")).join("dashboard_assets.rs");
     std::fs::write(&target, table).expect("writing the asset table");
 }
 

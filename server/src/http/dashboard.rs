@@ -83,7 +83,10 @@ mod tests {
             .nth(1)
             .and_then(|s| s.split('"').next())
             .expect("index.html loads a script");
-        assert!(script.starts_with("/assets/") && script.ends_with(".js"), "{script}");
+        assert!(
+            script.starts_with("/assets/") && script.ends_with(".js"),
+            "{script}"
+        );
         let res = tower::ServiceExt::oneshot(app.clone(), request("GET", script, ""))
             .await
             .unwrap();
@@ -92,7 +95,12 @@ mod tests {
             res.headers()["content-type"],
             "text/javascript; charset=utf-8"
         );
-        assert!(res.headers()["cache-control"].to_str().unwrap().contains("immutable"));
+        assert!(
+            res.headers()["cache-control"]
+                .to_str()
+                .unwrap()
+                .contains("immutable")
+        );
     }
 
     #[tokio::test]
@@ -100,7 +108,11 @@ mod tests {
         let (app, _) = test_app();
         for path in ["/api/nothing", "/nothing.js", "/sessions/abc"] {
             let (s, v) = send(&app, "GET", path, "").await;
-            assert_eq!((s, v["error"].as_str()), (StatusCode::NOT_FOUND, Some("not_found")), "{path}");
+            assert_eq!(
+                (s, v["error"].as_str()),
+                (StatusCode::NOT_FOUND, Some("not_found")),
+                "{path}"
+            );
         }
         let (s, _) = send(&app, "POST", "/", "").await;
         assert_eq!(s, StatusCode::NOT_FOUND, "the page is read-only");
@@ -110,7 +122,8 @@ mod tests {
     /// that committed copy no longer matches the routes the server has.
     #[test]
     fn the_committed_openapi_document_matches_the_server() {
-        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../web/src/api/openapi.json");
+        let path =
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../web/src/api/openapi.json");
         let committed: serde_json::Value = serde_json::from_str(
             &std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display())),
         )

@@ -54,7 +54,10 @@ mod tests {
     async fn the_emergency_stop_stops_every_sessions_run() {
         let (app, _) = test_app();
         let (s, v) = send(&app, "POST", "/api/runs/stop", "").await;
-        assert_eq!((s, v["stopped"].as_array().map(Vec::len)), (StatusCode::OK, Some(0)));
+        assert_eq!(
+            (s, v["stopped"].as_array().map(Vec::len)),
+            (StatusCode::OK, Some(0))
+        );
         let mut runs = Vec::new();
         for seed in [1, 2] {
             let body = format!(r#"{{"scene": "wooden-box", "seed": {seed}}}"#);

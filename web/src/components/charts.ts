@@ -65,9 +65,10 @@ export class RewardChart extends TrialChart {
     super("reward-chart", "Reward per trial, with its running mean");
   }
   protected series(): uPlot.Series[] {
+    // The mean first, so the rewards' dots are drawn on top of it.
     return [
-      { label: "reward", stroke: "#2563eb", points: { ...dots, fill: "#2563eb" }, paths: noLine },
       { label: "running mean", stroke: "#f97316", width: 2 },
+      { label: "reward", stroke: "#2563eb", points: { show: true, size: 8, fill: "#2563eb" }, paths: noLine },
     ];
   }
   protected yRange(): [number, number] {
@@ -76,7 +77,7 @@ export class RewardChart extends TrialChart {
   protected data(trials: TrialOut[]): uPlot.AlignedData {
     let sum = 0;
     const mean = trials.map((t, i) => (sum += t.reward) / (i + 1));
-    return [trials.map((t) => t.n), trials.map((t) => t.reward), mean];
+    return [trials.map((t) => t.n), mean, trials.map((t) => t.reward)];
   }
 }
 
