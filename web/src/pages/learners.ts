@@ -13,6 +13,13 @@ function numbers(text: string, what: string): number[] {
   return parts;
 }
 
+/** A learner's settings and size in one line. */
+function describe(l: LearnerSummary): string {
+  const hp = l.hyperparameters;
+  return `${l.dim} dimensions; σ_a ${fmt(hp.signal_std)}, σ_s ${fmt(hp.noise_std)}, widths ` +
+    `${hp.kernel_widths.map((w) => w.toFixed(3)).join(", ")}${hp.fit_widths ? " (fitted)" : ""}; ${l.observation_count} observations.`;
+}
+
 export function learnersPage(root: HTMLElement): Page {
   const listBody = h("tbody");
   const table = h("table", { class: "data", "data-testid": "learners-table" },
@@ -59,6 +66,7 @@ export function learnersPage(root: HTMLElement): Page {
     plot?.destroy();
     plot = null;
     const owner = owners.get(l.id);
+    const facts = h("p", { class: "facts" }, describe(l));
     const message = h("p", { class: "form-message", role: "status", "data-testid": "learner-message" });
     const plotSlot = h("div", { class: "learner-plot", "data-testid": "learner-merit" });
     const names = l.bounds.map((_, i) => `x${i}`);
@@ -121,6 +129,8 @@ export function learnersPage(root: HTMLElement): Page {
         const s = await api.tell(l.id, numbers(tellX.value, "x"), Number(tellR.value));
         message.dataset.status = "accepted";
         message.textContent = `Told: ${s.observation_count} observations, best μ ${fmt(s.best?.mean)}.`;
+        facts.textContent = describe(s);
+        next = null; // the asked action has been tried
         void drawMerit();
         void load();
       } catch (err) {
@@ -138,10 +148,7 @@ export function learnersPage(root: HTMLElement): Page {
         message.textContent = errorText(e);
       }
     });
-    const hp = l.hyperparameters;
-    fill(detail, h("h2", {}, `Learner ${l.id.slice(0, 8)}`),
-      h("p", { class: "facts" }, `${l.dim} dimensions; σ_a ${fmt(hp.signal_std)}, σ_s ${fmt(hp.noise_std)}, widths ` +
-        `${hp.kernel_widths.map((w) => w.toFixed(3)).join(", ")}${hp.fit_widths ? " (fitted)" : ""}; ${l.observation_count} observations.`),
+    fill(detail, h("h2", {}, `Learner ${l.id.slice(0, 8)}`), facts,
       owner ? h("p", { class: "notice" }, "This learner belongs to ", h("a", { href: `#/sessions/${owner.id}` }, `session ${owner.id.slice(0, 8)}`),
         "; it is shown read-only (the session tells it).") : h("div", {}, h("div", { class: "row" }, ask, del), tellForm),
       message,

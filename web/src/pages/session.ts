@@ -88,7 +88,11 @@ export function sessionPage(root: HTMLElement, id: string): Page {
     h("div", { class: "two-col" }, h("section", { class: "table-wrap" }, trialTable), detail),
     h("section", { class: "panel" }, h("h2", {}, "Add demonstrated grasps"), grasps.el)));
 
-  const say = (text: string) => (notice.textContent = text);
+  /** A line above the controls: an error (red, announced) or the outcome of an action. */
+  const say = (text: string, error = true) => {
+    notice.textContent = text;
+    notice.classList.toggle("info", !error);
+  };
   const act = async (what: () => Promise<unknown>) => {
     say("");
     try {
@@ -102,7 +106,7 @@ export function sessionPage(root: HTMLElement, id: string): Page {
     runOne.disabled = true;
     try {
       const t = await api.runOne(id);
-      say(`Trial ${t.n}: reward ${fmt(t.reward)}.`);
+      say(`Trial ${t.n}: reward ${fmt(t.reward)}.`, false);
     } finally {
       runOne.disabled = false;
     }
@@ -119,7 +123,7 @@ export function sessionPage(root: HTMLElement, id: string): Page {
   }));
   estop.addEventListener("click", () => act(async () => {
     const out = await api.stopAll();
-    say(`Emergency stop: ${out.stopped.length} run(s) told to stop after their current trial.`);
+    say(`Emergency stop: ${out.stopped.length} run(s) told to stop after their current trial.`, false);
   }));
 
   // Heatmap refresh: one request at a time; a change meanwhile asks for another.
