@@ -44,6 +44,9 @@ export function field(label: string, control: HTMLElement, hint?: string): HTMLL
     hint ? h("small", { class: "hint" }, hint) : null);
 }
 
+/** A number with `digits` decimals ("—" for none; a rounded-away minus sign dropped). */
 export function fmt(v: number | null | undefined, digits = 3): string {
-  return v === null || v === undefined || !Number.isFinite(v) ? "—" : v.toFixed(digits);
+  if (v === null || v === undefined || !Number.isFinite(v)) return "—";
+  const text = v.toFixed(digits);
+  return /^-0\.?0*$/.test(text) ? text.slice(1) : text;
 }
