@@ -62,6 +62,37 @@ fn env_or(name: &str, default: f64) -> f64 {
         .unwrap_or(default)
 }
 
+impl DetractorParams {
+    /// Sets the scalar parameter `name` (a field name) to `value`, for tuning from the CLI;
+    /// refuses unknown names and non-finite or negative values.
+    pub fn set(&mut self, name: &str, value: f64) -> Result<(), String> {
+        if !value.is_finite() || value < 0.0 {
+            return Err(format!(
+                "detractor {name}: {value} is not a finite value ≥ 0"
+            ));
+        }
+        let field = match name {
+            "reach_weight_scale" => &mut self.reach_weight_scale,
+            "reach_scale" => &mut self.reach_scale,
+            "reach_width" => &mut self.reach_width,
+            "finger_scale" => &mut self.finger_scale,
+            "finger_edge_length" => &mut self.finger_edge_length,
+            "clutter_closing" => &mut self.clutter_closing,
+            "tip_gain" => &mut self.tip_gain,
+            "tip_width" => &mut self.tip_width,
+            _ => {
+                return Err(format!(
+                    "unknown detractor parameter {name:?} (reach_weight_scale, reach_scale, \
+                     reach_width, finger_scale, finger_edge_length, clutter_closing, tip_gain, \
+                     tip_width)"
+                ));
+            }
+        };
+        *field = value;
+        Ok(())
+    }
+}
+
 /// Log-weights below the largest by more than this are dropped (their weight is below e⁻²⁵,
 /// about 1e-11 of the nearest edge's).
 const LOG_WEIGHT_CUTOFF: f64 = 25.0;
@@ -224,6 +255,20 @@ mod tests {
         let far = reaching_field(&Point3::new(0.3, 0.0, 0.0), &edge, &params, &mut scratch);
         assert!(near.x > 0.0 && near.y.abs() < 1e-12);
         assert!(far.norm() < 1e-3 * near.norm());
+    }
+
+    #[test]
+    fn set_changes_one_named_field_and_refuses_the_rest() {
+        let mut p = DetractorParams::default();
+        p.set("tip_gain", 3.0).unwrap();
+        assert_eq!(p.tip_gain, 3.0);
+        assert_eq!(
+            DetractorParams { tip_gain: 1.0, ..p },
+            DetractorParams::default()
+        );
+        assert!(p.set("tip_gian", 1.0).unwrap_err().contains("tip_gain"));
+        assert!(p.set("reach_scale", f64::NAN).is_err());
+        assert!(p.set("reach_scale", -1.0).is_err());
     }
 
     #[test]

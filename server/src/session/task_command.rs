@@ -66,6 +66,21 @@ pub struct LandscapeArgs {
     /// Directory of the shipped scenes (default: the repository's scenes/).
     #[arg(long)]
     pub scenes_dir: Option<PathBuf>,
+    /// Override a detractor parameter of the reactive plans, NAME=VALUE (repeatable; names as in
+    /// `DetractorParams`, e.g. `tip_gain=2`), for tuning the reactive controller.
+    #[arg(long = "detractor", value_parser = parse_detractor)]
+    pub detractor: Vec<(String, f64)>,
+}
+
+/// Parses `NAME=VALUE`, a detractor parameter override (`--detractor tip_gain=2`).
+pub fn parse_detractor(text: &str) -> Result<(String, f64), String> {
+    let (name, value) = text
+        .split_once('=')
+        .ok_or_else(|| format!("{text:?}: expected NAME=VALUE"))?;
+    let value: f64 = value.trim().parse().map_err(|e| format!("{text:?}: {e}"))?;
+    let name = name.trim().to_owned();
+    crate::motion::DetractorParams::default().set(&name, value)?;
+    Ok((name, value))
 }
 
 /// A scene's batch resources, loaded once, and the progress bar its batches run behind.
@@ -74,11 +89,22 @@ struct Loaded {
 }
 
 impl Loaded {
-    fn new(name: &str, scenes_dir: &Option<PathBuf>) -> anyhow::Result<Self> {
+    /// Loads scene `name`; `detractor` overrides the reactive plans' detractor parameters.
+    fn new(
+        name: &str,
+        scenes_dir: &Option<PathBuf>,
+        detractor: &[(String, f64)],
+    ) -> anyhow::Result<Self> {
         let scene = load_scene(name, scenes_dir, &None)?;
-        Ok(Self {
-            resources: BatchResources::for_scene(scene)?,
-        })
+        let mut resources = BatchResources::for_scene(scene)?;
+        if !detractor.is_empty() {
+            let mut params = resources.plan.detractors.unwrap_or_default();
+            for (name, value) in detractor {
+                params.set(name, *value).map_err(anyhow::Error::msg)?;
+            }
+            resources.plan.detractors = Some(params);
+        }
+        Ok(Self { resources })
     }
 
     fn scene(&self) -> &Scene {
@@ -120,7 +146,7 @@ pub fn landscape(args: &LandscapeArgs) -> anyhow::Result<String> {
     if args.grasps == 0 || args.seeds == 0 {
         bail!("--grasps and --seeds must be at least 1");
     }
-    let loaded = Loaded::new(&args.scene, &args.scenes_dir)?;
+    let loaded = Loaded::new(&args.scene, &args.scenes_dir, &args.detractor)?;
     let params = LandscapeParams {
         grasps: args.grasps,
         seed: args.seed,
@@ -212,6 +238,10 @@ pub struct DemonstratedGraspsArgs {
     /// Directory of the shipped scenes (default: the repository's scenes/).
     #[arg(long)]
     pub scenes_dir: Option<PathBuf>,
+    /// Override a detractor parameter of the reactive plans, NAME=VALUE (repeatable; names as in
+    /// `DetractorParams`, e.g. `tip_gain=2`), for tuning the reactive controller.
+    #[arg(long = "detractor", value_parser = parse_detractor)]
+    pub detractor: Vec<(String, f64)>,
 }
 
 /// Runs `grasplab demonstrations grasps`; writes the CSV if asked and returns the report.
@@ -219,7 +249,7 @@ pub fn demonstrated_grasps(args: &DemonstratedGraspsArgs) -> anyhow::Result<Stri
     if args.seeds == 0 {
         bail!("--seeds must be at least 1");
     }
-    let loaded = Loaded::new(&args.scene, &args.scenes_dir)?;
+    let loaded = Loaded::new(&args.scene, &args.scenes_dir, &args.detractor)?;
     let scene = loaded.scene();
     let space = scene.grasp_space();
     let object = scene.target().name().to_owned();
