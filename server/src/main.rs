@@ -21,7 +21,7 @@ struct Cli {
 
 #[derive(Debug, Subcommand)]
 enum Command {
-    /// Run the lab server (REST API under /api).
+    /// Run the lab server (REST API under /api, the Rerun web viewer under /viewer/).
     Serve {
         /// Address to listen on; the default is loopback only.
         #[arg(long, default_value = "127.0.0.1:8080")]
@@ -32,6 +32,8 @@ enum Command {
         /// Directory of the shipped scenes (default: the repository's scenes/).
         #[arg(long)]
         scenes_dir: Option<PathBuf>,
+        #[command(flatten)]
+        rerun: cli::rerun_sinks::RerunSinkArgs,
     },
     /// Reproduce figures of the paper.
     Figures {
@@ -102,7 +104,8 @@ fn main() -> anyhow::Result<()> {
             addr,
             data_dir,
             scenes_dir,
-        } => serve(addr, data_dir, scenes_dir),
+            rerun,
+        } => serve(addr, data_dir, scenes_dir, rerun.sinks(addr.ip())),
         Command::Figures {
             figure: FigureCommand::Dmp { out },
         } => {
@@ -165,14 +168,21 @@ fn main() -> anyhow::Result<()> {
     }
 }
 
-fn serve(addr: SocketAddr, data_dir: PathBuf, scenes_dir: Option<PathBuf>) -> anyhow::Result<()> {
+fn serve(
+    addr: SocketAddr,
+    data_dir: PathBuf,
+    scenes_dir: Option<PathBuf>,
+    sinks: grasplab::telemetry::RecordingSinks,
+) -> anyhow::Result<()> {
     let store = Store::open(&data_dir)
         .with_context(|| format!("opening the database in {}", data_dir.display()))?;
     let scenes_dir = scenes_dir
         .unwrap_or_else(|| std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenes"));
-    let state = AppState::load(
+    let state = AppState::load_with_sinks(
         Arc::new(store),
         SceneLibrary::new(scenes_dir, Some(&data_dir)),
+        Arc::new(grasplab::session::BackendFactory::default()),
+        sinks,
     )
     .map_err(|e| anyhow::anyhow!("loading the stored learners and demonstrations: {e}"))?;
     tracing::info!(

@@ -5,4 +5,5 @@ pub mod bench_bandits;
 pub mod bench_grasp;
 pub mod bench_sim;
 pub mod grasp;
+pub mod rerun_sinks;
 pub mod run;

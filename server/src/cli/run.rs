@@ -13,6 +13,7 @@ use grasplab::session::{
     Backend, BackendFactory, LearnerOptions, SessionSettings, SessionSpec, Sessions, TrialRecord,
 };
 use grasplab::store::Store;
+use grasplab::telemetry::{RecordingSinks, ViewerUrl};
 
 /// Options of `grasplab run`.
 #[derive(Debug, Clone, clap::Args)]
@@ -37,6 +38,10 @@ pub struct RunArgs {
     /// Directory of the shipped scenes (default: the repository's scenes/).
     #[arg(long)]
     pub scenes_dir: Option<PathBuf>,
+    /// Also stream the session to the running Rerun viewer at this address
+    /// (`rerun+http://127.0.0.1:9876/proxy` for a native `rerun` on its default port).
+    #[arg(long)]
+    pub rerun_connect: Option<ViewerUrl>,
 }
 
 /// The sessions hosted on `data_dir` with simulated robots, as the server would host them
@@ -44,6 +49,15 @@ pub struct RunArgs {
 pub fn open_sessions(
     data_dir: &std::path::Path,
     scenes_dir: Option<PathBuf>,
+) -> anyhow::Result<Sessions> {
+    open_sessions_with_sinks(data_dir, scenes_dir, RecordingSinks::default())
+}
+
+/// Like [`open_sessions`], the recordings also streaming to `sinks`.
+pub fn open_sessions_with_sinks(
+    data_dir: &std::path::Path,
+    scenes_dir: Option<PathBuf>,
+    sinks: RecordingSinks,
 ) -> anyhow::Result<Sessions> {
     let store = Arc::new(
         Store::open(data_dir)
@@ -54,11 +68,12 @@ pub fn open_sessions(
     );
     let scenes_dir =
         scenes_dir.unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../scenes"));
-    Ok(Sessions::load(
+    Ok(Sessions::load_with_sinks(
         store,
         learners,
         Arc::new(SceneLibrary::new(scenes_dir, Some(data_dir))),
         Arc::new(BackendFactory::default()),
+        sinks,
     )?)
 }
 
@@ -67,7 +82,8 @@ pub fn run(args: &RunArgs) -> anyhow::Result<String> {
     if args.trials == 0 {
         bail!("--trials must be at least 1");
     }
-    let sessions = open_sessions(&args.data_dir, args.scenes_dir.clone())?;
+    let sinks = RecordingSinks::new(None, args.rerun_connect.clone());
+    let sessions = open_sessions_with_sinks(&args.data_dir, args.scenes_dir.clone(), sinks)?;
     let session = sessions.create(SessionSpec {
         scene: args.scene.clone(),
         backend: Backend::Sim,

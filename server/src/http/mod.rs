@@ -13,6 +13,7 @@ mod scenes;
 mod sessions;
 #[cfg(test)]
 mod test_support;
+mod viewer;
 
 pub use error::{ApiError, ErrorBody};
 
@@ -61,13 +62,25 @@ impl AppState {
         scenes: SceneLibrary,
         factory: Arc<dyn RobotFactory>,
     ) -> Result<Self, Box<dyn std::error::Error + Send + Sync>> {
+        Self::load_with_sinks(store, scenes, factory, Default::default())
+    }
+
+    /// Like [`load_with_factory`](Self::load_with_factory), the session recordings streaming to
+    /// `sinks` besides their files (a gRPC server each, a viewer to push to).
+    pub fn load_with_sinks(
+        store: Arc<crate::store::Store>,
+        scenes: SceneLibrary,
+        factory: Arc<dyn RobotFactory>,
+        sinks: crate::telemetry::RecordingSinks,
+    ) -> Result<Self, Box<dyn std::error::Error + Send + Sync>> {
         let learners = Arc::new(Learners::load(store.clone())?);
         let scenes = Arc::new(scenes);
-        let sessions = Arc::new(Sessions::load(
+        let sessions = Arc::new(Sessions::load_with_sinks(
             store.clone(),
             learners.clone(),
             scenes.clone(),
             factory,
+            sinks,
         )?);
         Ok(Self {
             learners,
@@ -113,6 +126,7 @@ fn routes() -> OpenApiRouter<AppState> {
         .routes(routes!(sessions::events))
         .routes(routes!(sessions::merit))
         .routes(routes!(sessions::upload_grasps))
+        .routes(routes!(sessions::get_ecvd))
 }
 
 /// The OpenAPI document of every route.
@@ -148,6 +162,7 @@ pub fn app(state: AppState) -> Router {
     let (router, api) = routes().split_for_parts();
     let api = Arc::new(api);
     router
+        .merge(viewer::routes())
         .route(
             "/api/openapi.json",
             axum::routing::get(move || {
@@ -218,6 +233,7 @@ mod tests {
             "/api/sessions/{id}/events",
             "/api/sessions/{id}/merit",
             "/api/sessions/{id}/grasps",
+            "/api/sessions/{id}/ecvd",
         ] {
             assert!(paths.contains_key(p), "missing {p}");
         }

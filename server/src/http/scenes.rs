@@ -225,16 +225,7 @@ pub async fn get_ecvd(
     ApiQuery(query): ApiQuery<EcvdQuery>,
 ) -> Result<Response, ApiError> {
     let name = scene_name("name", &name)?;
-    let format = match query.format.as_deref().unwrap_or("json") {
-        "json" => None,
-        "ply" => Some(PlyFormat::BinaryLittleEndian),
-        "ply-ascii" => Some(PlyFormat::Ascii),
-        other => {
-            return Err(ApiError::invalid(format!(
-                "format: {other:?} is not one of json, ply, ply-ascii"
-            )));
-        }
-    };
+    let format = ecvd_format(query.format.as_deref())?;
     let scenes = state.scenes.clone();
     let seed = query.seed.unwrap_or(0);
     let cloud = tokio::task::spawn_blocking(move || -> Result<EcvdCloud, ApiError> {
@@ -246,11 +237,32 @@ pub async fn get_ecvd(
         extract(&scene, &camera, seed).map_err(|e| ApiError::invalid(format!("camera: {e}")))
     })
     .await??;
+    cloud_response(&cloud, format, seed)
+}
+
+/// The `format` of an ECVD download: None for JSON (the default), else the PLY flavour.
+pub(super) fn ecvd_format(format: Option<&str>) -> Result<Option<PlyFormat>, ApiError> {
+    match format.unwrap_or("json") {
+        "json" => Ok(None),
+        "ply" => Ok(Some(PlyFormat::BinaryLittleEndian)),
+        "ply-ascii" => Ok(Some(PlyFormat::Ascii)),
+        other => Err(ApiError::invalid(format!(
+            "format: {other:?} is not one of json, ply, ply-ascii"
+        ))),
+    }
+}
+
+/// A world-frame cloud extracted with `seed` as JSON ([`CloudOut`]) or as a PLY file.
+pub(super) fn cloud_response(
+    cloud: &EcvdCloud,
+    format: Option<PlyFormat>,
+    seed: u64,
+) -> Result<Response, ApiError> {
     Ok(match format {
-        None => Json(cloud_out(&cloud)?).into_response(),
+        None => Json(cloud_out(cloud)?).into_response(),
         Some(f) => {
             let bytes = write_ply(
-                &cloud,
+                cloud,
                 f,
                 &format!("GraspLab ECVD cloud, world frame, seed {seed}"),
             );

@@ -106,6 +106,12 @@ pub struct SessionOut {
     /// The Rerun recording (`.rrd`) this server process writes the session's trials to, relative
     /// to nothing: the path on the server's disk (under `<data dir>/recordings/`).
     pub recording: Option<String>,
+    /// Where a Rerun viewer connects to the session's live recording,
+    /// `rerun+http://HOST:PORT/proxy`; open it in the bundled web viewer as
+    /// `/viewer/?url=<this, URL-encoded>`. Null when the server runs without gRPC
+    /// (`--rerun-grpc false`) or its limit of gRPC servers is reached.
+    #[schema(example = "rerun+http://127.0.0.1:43121/proxy")]
+    pub rerun_url: Option<String>,
 }
 
 /// Body of `POST /api/sessions/{id}/runs`.
@@ -258,6 +264,7 @@ fn session_out(v: &SessionView) -> SessionOut {
         active_run: v.active_run.as_ref().map(|r| r.to_string()),
         runs: v.runs.iter().map(run_out).collect(),
         recording: v.recording.as_ref().map(|p| p.display().to_string()),
+        rerun_url: v.rerun_url.clone(),
     }
 }
 
@@ -584,6 +591,57 @@ pub async fn merit(
     let id = SessionId::parse(&id)?;
     let learner = state.sessions.learner(&id)?;
     merit_slice(&state, learner, q).await
+}
+
+/// Query of `GET /api/sessions/{id}/ecvd`.
+#[derive(Debug, Deserialize, utoipa::IntoParams)]
+#[into_params(parameter_in = Query)]
+#[serde(deny_unknown_fields)]
+pub struct SessionEcvdQuery {
+    /// The trial whose placement and sensor noise the cloud shows, from 1 up to the next trial
+    /// to run (default: the last committed trial, 1 before any).
+    pub trial: Option<u32>,
+    /// Camera name (default: the scene's first camera).
+    pub camera: Option<String>,
+    /// `json` (default), `ply` (binary little-endian) or `ply-ascii`.
+    pub format: Option<String>,
+}
+
+/// The ECVD cloud a camera reports of the session's scene as placed in one of its trials
+/// (seed = session seed · 10000 + trial), in the world frame: the same cloud and shape as
+/// `GET /api/scenes/{name}/ecvd?seed=…`.
+#[utoipa::path(get, path = "/api/sessions/{id}/ecvd", tag = "sessions",
+    params(("id" = String, Path, description = "Session id"), SessionEcvdQuery),
+    responses((status = 200, description = "The cloud as JSON, or as a PLY file (application/octet-stream) with format=ply or ply-ascii", body = super::scenes::CloudOut),
+              (status = 404, body = ErrorBody), (status = 422, body = ErrorBody)))]
+pub async fn get_ecvd(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+    ApiQuery(query): ApiQuery<SessionEcvdQuery>,
+) -> Result<Response, ApiError> {
+    let id = SessionId::parse(&id)?;
+    let format = super::scenes::ecvd_format(query.format.as_deref())?;
+    let session = state.sessions.get(&id)?;
+    let view = session.view();
+    let next = view.trials.saturating_add(1);
+    let n = query.trial.unwrap_or(view.trials.max(1));
+    if n == 0 || n > next {
+        return Err(ApiError::invalid(format!(
+            "trial: {n} is not between 1 and {next} (the next trial)"
+        )));
+    }
+    let seed = crate::session::trial_seed(view.seed, n);
+    let cloud = tokio::task::spawn_blocking(move || {
+        let scene = session.scene();
+        let camera = match query.camera {
+            Some(c) => c,
+            None => scene.cameras()[0].name().to_owned(),
+        };
+        crate::perception::extract(scene, &camera, seed)
+            .map_err(|e| ApiError::invalid(format!("camera: {e}")))
+    })
+    .await??;
+    super::scenes::cloud_response(&cloud, format, seed)
 }
 
 /// The session's events as a WebSocket of JSON text frames, each an object with a `type`:

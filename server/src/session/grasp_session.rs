@@ -132,6 +132,9 @@ pub struct SessionView {
     pub runs: Vec<RunView>,
     /// The Rerun recording this process writes the session's trials to, if any.
     pub recording: Option<std::path::PathBuf>,
+    /// Where viewers connect to the session's live recording
+    /// (`rerun+http://HOST:PORT/proxy`), when it is served over gRPC.
+    pub rerun_url: Option<String>,
 }
 
 struct ActiveRun {
@@ -246,6 +249,11 @@ impl GraspSession {
             active_run: lock(&self.active).as_ref().map(|a| a.id.clone()),
             runs: lock(&self.runs).clone(),
             recording: self.recording.as_ref().map(|r| r.path().to_path_buf()),
+            rerun_url: self
+                .recording
+                .as_ref()
+                .and_then(|r| r.grpc_url())
+                .map(str::to_owned),
         }
     }
 

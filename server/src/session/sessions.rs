@@ -14,7 +14,7 @@ use super::spec::{SessionId, SessionSettings, SessionSpec, trial_seed};
 use crate::lab::{CreateLearner, LabError, LearnerId, Learners};
 use crate::scene::{Scene, SceneLibrary, SceneName};
 use crate::store::{SessionRecord, Store, now_rfc3339};
-use crate::telemetry::SessionRecording;
+use crate::telemetry::{RecordingSinks, SessionRecording};
 
 /// Every hosted session.
 pub struct Sessions {
@@ -26,6 +26,8 @@ pub struct Sessions {
     /// Where session recordings go: `recordings/` in the store's data directory (none for an
     /// in-memory store).
     recordings: Option<PathBuf>,
+    /// What every session recording streams to besides its file.
+    sinks: RecordingSinks,
 }
 
 /// The directory of session recordings inside the data directory.
@@ -34,12 +36,24 @@ pub const RECORDINGS_DIR: &str = "recordings";
 impl Sessions {
     /// Marks the runs a crash cut off as interrupted, then rebuilds every stored session (its
     /// scene, skill and a fresh robot from `factory`). A session whose scene can no longer be
-    /// loaded stays in the store and is logged, not hosted.
+    /// loaded stays in the store and is logged, not hosted. Recordings go to their files only.
     pub fn load(
         store: Arc<Store>,
         learners: Arc<Learners>,
         scenes: Arc<SceneLibrary>,
         factory: Arc<dyn RobotFactory>,
+    ) -> Result<Self, SessionError> {
+        Self::load_with_sinks(store, learners, scenes, factory, RecordingSinks::default())
+    }
+
+    /// Like [`load`](Self::load), every session recording (the rebuilt ones too) also streaming
+    /// to `sinks`.
+    pub fn load_with_sinks(
+        store: Arc<Store>,
+        learners: Arc<Learners>,
+        scenes: Arc<SceneLibrary>,
+        factory: Arc<dyn RobotFactory>,
+        sinks: RecordingSinks,
     ) -> Result<Self, SessionError> {
         let interrupted = store.interrupt_running_runs(&now_rfc3339())?;
         if interrupted > 0 {
@@ -55,6 +69,7 @@ impl Sessions {
             factory,
             hosted: RwLock::new(BTreeMap::new()),
             recordings: store.data_dir().map(|d| d.join(RECORDINGS_DIR)),
+            sinks,
         };
         for record in store.sessions()? {
             let id = record.id.clone();
@@ -106,8 +121,15 @@ impl Sessions {
         robot: &dyn crate::robot::Robot,
     ) -> Option<SessionRecording> {
         let dir = self.recordings.as_ref()?;
-        SessionRecording::create(dir, &record.id, &record.scene, scene, robot.robot_model())
-            .map_err(|e| tracing::warn!(session = %record.id, "no recording: {e:#}"))
+        SessionRecording::create(
+            dir,
+            &record.id,
+            &record.scene,
+            scene,
+            robot.robot_model(),
+            &self.sinks,
+        )
+        .map_err(|e| tracing::warn!(session = %record.id, "no recording: {e:#}"))
             .ok()
     }
 

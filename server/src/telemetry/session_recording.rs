@@ -1,13 +1,17 @@
 //! A grasp session as one Rerun recording: the scene and robot once, then every trial on a
 //! `trial` timeline — the ECVDs, the planned and executed hand paths, the grasp candidates
 //! coloured by merit, the merit landscape as an image, the learner's scalars — with the robot's
-//! links and the objects moving over `trial_time` within it. Entity paths: ARCHITECTURE.md.
+//! links and the objects moving over `trial_time` within it, and a blueprint laying out the
+//! views. Sinks: the `.rrd` file always, a gRPC server and a viewer push as [`RecordingSinks`]
+//! says. Entity paths: ARCHITECTURE.md.
 
 use std::path::{Path, PathBuf};
 
 use nalgebra::Point3;
 use rerun::{Color, Image, LineStrips3D, Points3D, RecordingStream, Scalars, TextDocument};
 
+use super::recording_sinks::{GrpcLease, RecordingSinks};
+use super::session_blueprint::session_blueprint;
 use super::trial_recording::{log_robot, log_scene, path_strip, position, transform};
 use crate::motion::Plan;
 use crate::robot::{RobotModel, SceneObservation, TrialOutcome};
@@ -46,12 +50,19 @@ pub struct SessionTrialFrame<'a> {
     pub learner: LearnerFrame<'a>,
 }
 
-/// The open recording of one session (an `.rrd` file).
+/// The open recording of one session: an `.rrd` file, and a gRPC server while it is open.
 pub struct SessionRecording {
+    // Dropped first: closing the stream shuts its gRPC server down before the lease gives the
+    // server's place back.
     rec: RecordingStream,
+    grpc: Option<GrpcLease>,
     path: PathBuf,
     object_names: Vec<String>,
 }
+
+/// The longest a trial's flush waits for its sinks (a viewer being pushed to that does not
+/// answer must not hold the session up for long).
+const FLUSH_TIMEOUT: std::time::Duration = std::time::Duration::from_secs(10);
 
 /// Samples of a trial's motion logged per trial: every `MOTION_STRIDE`-th, enough to watch the
 /// grasp without the file growing by every physics sample.
@@ -59,13 +70,15 @@ const MOTION_STRIDE: usize = 2;
 
 impl SessionRecording {
     /// Opens `dir/<session>.rrd` — or, when a file of that name exists from before a restart,
-    /// `dir/<session>.<k>.rrd` with the first free k from 2 — and logs the scene and the robot.
+    /// `dir/<session>.<k>.rrd` with the first free k from 2 — with the other `sinks`, sends the
+    /// blueprint and logs the scene and the robot.
     pub fn create(
         dir: &Path,
         session: &str,
         scene_name: &str,
         scene: &Scene,
         model: Option<&RobotModel>,
+        sinks: &RecordingSinks,
     ) -> anyhow::Result<Self> {
         std::fs::create_dir_all(dir)?;
         let mut path = dir.join(format!("{session}.rrd"));
@@ -74,9 +87,11 @@ impl SessionRecording {
             path = dir.join(format!("{session}.{k}.rrd"));
             k += 1;
         }
+        let (sinks, grpc) = sinks.open(&path, session)?;
         let rec = rerun::RecordingStreamBuilder::new("grasplab")
             .recording_id(session)
-            .save(&path)?;
+            .set_sinks(sinks)?;
+        session_blueprint().send(&rec, rerun::blueprint::BlueprintActivation::default())?;
         log_scene(&rec, scene)?;
         if let Some(model) = model {
             log_robot(&rec, model)?;
@@ -85,9 +100,10 @@ impl SessionRecording {
             "session",
             &TextDocument::new(format!("grasp session {session}, scene {scene_name}")),
         )?;
-        rec.flush_blocking()?;
+        rec.flush_with_timeout(FLUSH_TIMEOUT)?;
         Ok(Self {
             rec,
+            grpc,
             path,
             object_names: scene
                 .objects()
@@ -100,6 +116,11 @@ impl SessionRecording {
     /// The file written.
     pub fn path(&self) -> &Path {
         &self.path
+    }
+
+    /// Where viewers connect to the live stream (`rerun+http://HOST:PORT/proxy`), when served.
+    pub fn grpc_url(&self) -> Option<&str> {
+        self.grpc.as_ref().map(GrpcLease::url)
     }
 
     /// Logs one trial and flushes it to the file.
@@ -185,7 +206,7 @@ impl SessionRecording {
                 rec.log(format!("world/objects/{name}"), &transform(pose))?;
             }
         }
-        rec.flush_blocking()?;
+        rec.flush_with_timeout(FLUSH_TIMEOUT)?;
         Ok(())
     }
 }
