@@ -78,7 +78,11 @@ fn the_web_viewer_is_served_under_viewer() {
     assert_eq!(status, 200);
     assert_eq!(header(&headers, "content-type"), "image/x-icon");
 
-    let (status, headers, _) = get_with_headers(&s, "/viewer?url=rerun%2Bhttp%3A%2F%2F127.0.0.1%3A1%2Fproxy", None);
+    let (status, headers, _) = get_with_headers(
+        &s,
+        "/viewer?url=rerun%2Bhttp%3A%2F%2F127.0.0.1%3A1%2Fproxy",
+        None,
+    );
     assert_eq!(status, 308);
     assert_eq!(
         header(&headers, "location"),
@@ -136,9 +140,12 @@ fn each_session_is_served_over_grpc_and_again_after_a_restart() {
     let rrd = std::path::PathBuf::from(session["recording"].as_str().unwrap());
     let before = std::fs::metadata(&rrd).unwrap().len();
     let (status, trial) = s.post(&format!("/api/sessions/{id}/trials"), &json!({}));
-    assert_eq!(status, 200, "{trial}");
+    assert_eq!(status, 201, "{trial}");
     let after = std::fs::metadata(&rrd).unwrap().len();
-    assert!(after > before, "the .rrd grows with a trial: {before} → {after}");
+    assert!(
+        after > before,
+        "the .rrd grows with a trial: {before} → {after}"
+    );
     assert!(connects(addr), "the server still listens after the trial");
 
     // The session's cloud is the scene's as placed in trial 1 (seed 4 · 10000 + 1).
@@ -165,5 +172,8 @@ fn each_session_is_served_over_grpc_and_again_after_a_restart() {
     let (status, again) = s.get(&format!("/api/sessions/{id}"));
     assert_eq!(status, 200, "{again}");
     let addr = grpc_addr(&again);
-    assert!(connects(addr), "nothing listens at {addr} after the restart");
+    assert!(
+        connects(addr),
+        "nothing listens at {addr} after the restart"
+    );
 }

@@ -49,8 +49,16 @@ fn assets() -> Result<&'static [(&'static str, Asset)], ApiError> {
             ("sw.js", data.sw_js(), "text/javascript"),
             ("favicon.ico", data.favicon(), "image/x-icon"),
             ("apple-touch-icon.png", data.apple_touch_icon(), "image/png"),
-            ("signed-in", data.signed_in_html(), "text/html; charset=utf-8"),
-            ("signed-out", data.signed_out_html(), "text/html; charset=utf-8"),
+            (
+                "signed-in",
+                data.signed_in_html(),
+                "text/html; charset=utf-8",
+            ),
+            (
+                "signed-out",
+                data.signed_out_html(),
+                "text/html; charset=utf-8",
+            ),
         ];
         Ok(files
             .into_iter()
@@ -135,7 +143,10 @@ fn serve(name: &str, headers: &HeaderMap) -> Result<Response, ApiError> {
                 HeaderValue::from_static(asset.content_type),
             ),
             // index.html reads this for its download progress (Rerun's own server sends it).
-            (header::HeaderName::from_static("rerun-final-length"), length),
+            (
+                header::HeaderName::from_static("rerun-final-length"),
+                length,
+            ),
         ],
         asset.bytes,
     )

@@ -130,7 +130,7 @@ impl Sessions {
             &self.sinks,
         )
         .map_err(|e| tracing::warn!(session = %record.id, "no recording: {e:#}"))
-            .ok()
+        .ok()
     }
 
     fn scene(&self, name: &str) -> Result<Scene, SessionError> {

@@ -11,7 +11,7 @@ use std::time::{Duration, Instant};
 use rerun::external::re_uri::{ProxyUri, RedapUri};
 use rerun::grpc_server::GrpcServerSink;
 use rerun::log::LogMsg;
-use rerun::sink::{FileSink, GrpcSink, LogSink, SinkFlushError};
+use rerun::sink::{FileSink, GrpcSink, GrpcSinkConnectionState, LogSink, SinkFlushError};
 
 /// The gRPC server each session recording hosts.
 #[derive(Debug, Clone)]
@@ -188,41 +188,66 @@ impl RecordingSinks {
     }
 }
 
-/// A push to a running viewer that never fails the recording: the viewer may be closed, or
-/// opened later (the sink reconnects), while the file goes on. A failed flush is logged once.
+/// A push to a running viewer that never fails or stalls the recording. Rerun's client holds
+/// what it is sent in a queue of 100 messages that it drains only while connected, retrying a
+/// missing viewer every 100 ms — so a closed viewer would block every trial. Messages go to it
+/// only while it is connected and are dropped otherwise (counted, logged once); the file goes on.
 struct ViewerPush {
     sink: GrpcSink,
     url: String,
-    warned: std::sync::atomic::AtomicBool,
+    dropped: AtomicUsize,
 }
 
-/// The longest a flush waits for the viewer being pushed to.
+/// How long opening a recording waits for the viewer pushed to, so that a viewer that is
+/// already running gets the blueprint and the scene.
+const PUSH_CONNECT_TIMEOUT: Duration = Duration::from_secs(1);
+
+/// The longest a flush waits for the viewer pushed to.
 const PUSH_FLUSH_TIMEOUT: Duration = Duration::from_secs(2);
 
 impl ViewerPush {
     fn new(url: &ViewerUrl) -> Self {
-        Self {
-            sink: GrpcSink::new(url.0.clone()),
-            url: url.to_string(),
-            warned: Default::default(),
+        let sink = GrpcSink::new(url.0.clone());
+        let deadline = Instant::now() + PUSH_CONNECT_TIMEOUT;
+        while !matches!(sink.status(), GrpcSinkConnectionState::Connected)
+            && Instant::now() < deadline
+        {
+            std::thread::sleep(Duration::from_millis(10));
         }
+        Self {
+            sink,
+            url: url.to_string(),
+            dropped: AtomicUsize::new(0),
+        }
+    }
+
+    fn connected(&self) -> bool {
+        let connected = matches!(self.sink.status(), GrpcSinkConnectionState::Connected);
+        if !connected && self.dropped.fetch_add(1, Ordering::SeqCst) == 0 {
+            tracing::warn!(url = %self.url, "the viewer pushed to is not connected: its messages are dropped until it is");
+        }
+        connected
     }
 }
 
 impl LogSink for ViewerPush {
     fn send(&self, msg: LogMsg) {
-        self.sink.send(msg);
+        if self.connected() {
+            self.sink.send(msg);
+        }
     }
 
     fn send_all(&self, messages: Vec<LogMsg>) {
-        self.sink.send_all(messages);
+        if self.connected() {
+            self.sink.send_all(messages);
+        }
     }
 
     fn flush_blocking(&self, timeout: Duration) -> Result<(), SinkFlushError> {
-        if let Err(e) = self.sink.flush_blocking(timeout.min(PUSH_FLUSH_TIMEOUT))
-            && !self.warned.swap(true, Ordering::SeqCst)
+        if matches!(self.sink.status(), GrpcSinkConnectionState::Connected)
+            && let Err(e) = self.sink.flush_blocking(timeout.min(PUSH_FLUSH_TIMEOUT))
         {
-            tracing::warn!(url = %self.url, "the viewer pushed to does not answer: {e}");
+            tracing::debug!(url = %self.url, "flushing to the viewer pushed to: {e}");
         }
         Ok(())
     }
@@ -278,6 +303,27 @@ mod tests {
         assert_eq!(ok.to_string(), "rerun+http://127.0.0.1:9876/proxy");
         assert!("http://127.0.0.1:9876".parse::<ViewerUrl>().is_err());
         assert!("not a url".parse::<ViewerUrl>().is_err());
+    }
+
+    #[test]
+    fn a_push_to_a_closed_viewer_neither_blocks_nor_fails_the_file() {
+        // Port 9 (discard) has no Rerun viewer on this machine.
+        let sinks = RecordingSinks::new(None, "rerun+http://127.0.0.1:9/proxy".parse().ok());
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("p.rrd");
+        let (sinks, _) = sinks.open(&path, "p").unwrap();
+        let rec = rerun::RecordingStreamBuilder::new("grasplab")
+            .set_sinks(sinks)
+            .unwrap();
+        // More messages (a chunk per entity) than Rerun's client queue holds (100): before they
+        // were dropped while unconnected, the 101st blocked the stream and the flush timed out.
+        for k in 0..300 {
+            rec.log(format!("trial/k{k}"), &rerun::Scalars::single(f64::from(k)))
+                .unwrap();
+        }
+        rec.flush_with_timeout(Duration::from_secs(30))
+            .expect("the stream is not stuck behind the viewer");
+        assert!(std::fs::metadata(&path).unwrap().len() > 1000);
     }
 
     #[test]

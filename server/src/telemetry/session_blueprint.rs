@@ -34,7 +34,8 @@ mod tests {
     use super::*;
 
     #[test]
-    fn the_blueprint_is_sent_as_a_store_of_its_own_with_an_activation() {
+    fn the_blueprint_is_one_store_of_views_activated_when_complete() {
+        use rerun::log::LogMsg;
         let (rec, storage) = rerun::RecordingStreamBuilder::new("grasplab")
             .memory()
             .unwrap();
@@ -43,18 +44,33 @@ mod tests {
             .unwrap();
         rec.flush_blocking().unwrap();
         let msgs = storage.take();
-        let blueprint_stores = msgs
+        let blueprint_ids: std::collections::BTreeSet<String> = msgs
+            .iter()
+            .filter(|m| m.store_id().kind() == rerun::StoreKind::Blueprint)
+            .map(|m| format!("{:?}", m.store_id()))
+            .collect();
+        assert_eq!(blueprint_ids.len(), 1, "{blueprint_ids:?}");
+        // The viewport, two containers and five views, at least.
+        let parts = msgs
             .iter()
             .filter(|m| {
-                matches!(m, rerun::log::LogMsg::SetStoreInfo(info)
-                    if info.info.store_id.kind() == rerun::StoreKind::Blueprint)
+                matches!(m, LogMsg::ArrowMsg(id, _) if id.kind() == rerun::StoreKind::Blueprint)
             })
             .count();
-        assert_eq!(blueprint_stores, 1);
-        assert!(
-            msgs.iter()
-                .any(|m| matches!(m, rerun::log::LogMsg::BlueprintActivationCommand(_))),
-            "the viewer is told to activate it"
-        );
+        assert!(parts >= 8, "{parts} blueprint chunks");
+        let last = msgs
+            .iter()
+            .rposition(|m| m.store_id().kind() == rerun::StoreKind::Blueprint)
+            .unwrap();
+        match &msgs[last] {
+            LogMsg::BlueprintActivationCommand(cmd) => {
+                assert!(cmd.make_active, "the layout is shown at once");
+                assert_eq!(
+                    format!("{:?}", cmd.blueprint_id),
+                    *blueprint_ids.first().unwrap()
+                );
+            }
+            other => panic!("the blueprint ends with {other:?}, not its activation"),
+        }
     }
 }
