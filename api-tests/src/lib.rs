@@ -6,6 +6,8 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::Duration;
 
+pub mod browser;
+
 /// The `grasplab` binary under test: `$GRASPLAB_BIN`, or the one cargo built beside this test.
 pub fn binary() -> PathBuf {
     if let Some(p) = std::env::var_os("GRASPLAB_BIN") {
@@ -39,8 +41,14 @@ pub struct Server {
 impl Server {
     /// Starts `grasplab serve` on port 0 with `data_dir` and waits for its listening line.
     pub fn start(data_dir: &Path) -> Self {
+        Self::start_at(data_dir, "127.0.0.1:0")
+    }
+
+    /// Starts `grasplab serve` on `addr` (e.g. the address of a server just killed, to restart
+    /// it where its clients reconnect) with `data_dir`, and waits for its listening line.
+    pub fn start_at(data_dir: &Path, addr: &str) -> Self {
         let mut child = Command::new(binary())
-            .args(["serve", "--addr", "127.0.0.1:0", "--data-dir"])
+            .args(["serve", "--addr", addr, "--data-dir"])
             .arg(data_dir)
             .env("RUST_LOG", "warn")
             .stdout(Stdio::piped())
@@ -76,6 +84,11 @@ impl Server {
         let mut server = Self::start(data.path());
         server._data = Some(data);
         server
+    }
+
+    /// The `host:port` the server listens on.
+    pub fn addr(&self) -> &str {
+        self.url.strip_prefix("http://").unwrap_or(&self.url)
     }
 
     /// GET returning the status and the raw body.
