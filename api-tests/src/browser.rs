@@ -397,6 +397,39 @@ impl Browser {
         self.with_element(css, async |e| e.send_keys(&path).await);
     }
 
+    /// Scrolls the first element matching `css` to the middle of the window (after waiting for
+    /// it), so the next screenshot shows it.
+    pub fn scroll_to(&self, css: &str) {
+        self.wait_for(css);
+        self.js(
+            "document.querySelector(arguments[0]).scrollIntoView({block: 'center'});",
+            vec![json!(css)],
+        );
+    }
+
+    /// Saves a PNG of the whole page, top to bottom (up to 3000 px), as `<artifacts>/<name>.png`
+    /// by making the window as tall as the page for the shot; the window is 1280×800 again after.
+    pub fn screenshot_page(&self, name: &str) -> PathBuf {
+        let v = self.js(
+            "window.scrollTo(0, 0);\
+             return [document.documentElement.scrollHeight, window.outerHeight - window.innerHeight];",
+            vec![],
+        );
+        let page = v[0].as_u64().unwrap_or(u64::from(WINDOW.1));
+        let chrome = v[1].as_u64().unwrap_or(0);
+        let tall = (page + chrome).clamp(u64::from(WINDOW.1), 3000) as u32;
+        self.rt
+            .block_on(self.client().set_window_size(WINDOW.0, tall))
+            .expect("grow the window");
+        // Charts follow the window's size on its resize event; give them a frame to redraw.
+        std::thread::sleep(Duration::from_millis(500));
+        let path = self.screenshot(name);
+        self.rt
+            .block_on(self.client().set_window_size(WINDOW.0, WINDOW.1))
+            .expect("restore the window");
+        path
+    }
+
     /// Saves a PNG of the window as `<artifacts>/<name>.png` and returns its path.
     pub fn screenshot(&self, name: &str) -> PathBuf {
         let png = self

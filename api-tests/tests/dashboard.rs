@@ -107,6 +107,7 @@ fn a_user_creates_a_session_runs_and_inspects_trials_uploads_grasps_and_stops_a_
         "input[type=checkbox][data-testid=new-session-use-demos]",
         true,
     );
+    b.scroll_to("[data-testid=new-session]");
     b.screenshot("01-new-session-form");
     b.click("button[data-testid=new-session-submit]");
 
@@ -141,13 +142,14 @@ fn a_user_creates_a_session_runs_and_inspects_trials_uploads_grasps_and_stops_a_
         b.click(RUN_ONE);
         b.wait_for(&format!("{TRIAL_ROW}[data-trial='{n}']"));
         wait_trials_shown(&b, n);
+        b.scroll_to(REWARD_CHART);
         b.screenshot(&format!("03-trial-{n}"));
     }
     let trials = rest_trials(&s, &id);
     let numbers: Vec<u64> = trials.iter().map(|t| t["n"].as_u64().unwrap()).collect();
     assert_eq!(numbers, [1, 2, 3]);
     assert_eq!(table_trials(&b), numbers);
-    let view = b.screenshot("session-view");
+    let view = b.screenshot_page("session-view");
     if std::env::var("GRASPLAB_UPDATE_SCREENSHOT").is_ok_and(|v| v == "1") {
         let docs = Path::new(env!("CARGO_MANIFEST_DIR")).join("../web/docs");
         std::fs::create_dir_all(&docs).unwrap();
@@ -164,6 +166,7 @@ fn a_user_creates_a_session_runs_and_inspects_trials_uploads_grasps_and_stops_a_
             "the detail panel names the {shown}: {detail:?}"
         );
     }
+    b.scroll_to(TRIAL_DETAIL);
     b.screenshot("04-trial-detail");
 
     // A good grasps file (the scene's CSV format) is accepted and joins the learner's data.
@@ -177,6 +180,7 @@ fn a_user_creates_a_session_runs_and_inspects_trials_uploads_grasps_and_stops_a_
     b.choose_file(GRASPS_FILE, &good);
     b.wait_attr_eq(GRASPS_MESSAGE, "data-status", "accepted");
     assert_eq!(observation_count(&s, &learner), before + 1);
+    b.scroll_to(GRASPS_MESSAGE);
     b.screenshot("05-grasps-accepted");
 
     // A broken one (a reward outside [0, 1]) is refused with the server's own message, and
@@ -208,6 +212,7 @@ fn a_user_creates_a_session_runs_and_inspects_trials_uploads_grasps_and_stops_a_
     );
     assert_eq!(rest_trials(&s, &id).len(), 3);
     assert_eq!(b.count(TRIAL_ROW), 3);
+    b.scroll_to(GRASPS_MESSAGE);
     b.screenshot("06-grasps-rejected");
 
     // A background run of 20, shown as a progress bar, stopped after its first trials.
@@ -221,6 +226,7 @@ fn a_user_creates_a_session_runs_and_inspects_trials_uploads_grasps_and_stops_a_
         .as_str()
         .unwrap_or_else(|| panic!("the button started a run: {session}"))
         .to_owned();
+    b.scroll_to(PROGRESS);
     b.screenshot("07-run-running");
     wait_enabled(&b, STOP_RUN);
     b.click(STOP_RUN);
@@ -245,6 +251,7 @@ fn a_user_creates_a_session_runs_and_inspects_trials_uploads_grasps_and_stops_a_
     let total = rest_trials(&s, &id).len() as u64;
     assert_eq!(total, 3 + done);
     wait_trials_shown(&b, total);
+    b.scroll_to(REWARD_CHART);
     b.screenshot("08-run-stopped");
 
     // The sessions list shows the session with its trials.
@@ -290,9 +297,11 @@ fn after_a_kill_9_and_restart_of_the_server_the_page_reconnects_and_shows_the_tr
             n => Err(format!("{n} rows")),
         }
     });
+    b.scroll_to(CONNECTION);
     b.screenshot("10-run-before-kill");
     s.kill();
     b.wait_attr_eq(CONNECTION, "data-state", "reconnecting");
+    b.scroll_to(CONNECTION);
     b.screenshot("11-server-down");
 
     // The same data directory and port again: the page comes back by itself.
@@ -323,11 +332,13 @@ fn after_a_kill_9_and_restart_of_the_server_the_page_reconnects_and_shows_the_tr
         (1..=kept).collect::<Vec<_>>(),
         "the table shows the committed trials"
     );
+    b.scroll_to(CONNECTION);
     b.screenshot("12-server-back");
 
     // Live again: a trial run now appears without a reload.
     wait_enabled(&b, RUN_ONE);
     b.click(RUN_ONE);
     wait_trials_shown(&b, kept + 1);
+    b.scroll_to(CONNECTION);
     b.screenshot("13-live-after-restart");
 }
