@@ -99,35 +99,35 @@ fn copy_tree(from: &std::path::Path, to: &std::path::Path) {
 
 #[test]
 fn a_reverse_check_hits_clutter_standing_where_the_unreactive_fingers_pass() {
-    // The box's first demonstrated grasp, in `wooden-box-clutter` with its bottle stood up in
-    // front of the box and to its right: the approach without detractors or preshaping sweeps
-    // finger 1 through it mid-reach; in the shipped scene (bottle lying at the back) it passes.
+    // The box's first demonstrated grasp in `wooden-box-clutter`: the approach without
+    // detractors or preshaping sweeps the open fingers through the wine bottle standing in the
+    // approach corridor; the reactive reach passes it untouched and still takes the box. With
+    // the bottle moved to the far corner of the table the reverse check passes too.
     let grasp = [0.0272, -0.0419, 0.1540, -0.1352, -0.0401, 0.0921];
     let shipped = run(&load("wooden-box-clutter"), grasp, 2);
-    assert_eq!(shipped.reverse_hit, Some(false), "{shipped:?}");
+    assert_eq!(shipped.reverse_hit, Some(true), "{shipped:?}");
+    assert!(!shipped.clutter_contact, "{shipped:?}");
+    assert!(shipped.reward > 0.4, "{shipped:?}");
 
     let scenes = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenes");
     let dir = tempfile::tempdir().unwrap();
     copy_tree(&scenes, dir.path());
     let file = dir.path().join("wooden-box-clutter.toml");
     let text = std::fs::read_to_string(&file).unwrap();
-    let lying = "position = [0.12, 0.22, 0.03]\nrpy = [1.5708, 0.0, 0.4]";
+    let in_corridor = "position = [0.12, -0.14, 0.0]";
     assert!(
-        text.contains(lying),
-        "the shipped bottle's placement changed"
+        text.contains(in_corridor),
+        "the shipped wine bottle's placement changed"
     );
     std::fs::write(
         &file,
-        text.replace(
-            lying,
-            "position = [0.15, -0.12, 0.11]\nrpy = [0.0, 0.0, 0.0]",
-        ),
+        text.replace(in_corridor, "position = [-0.5, 0.3, 0.0]"),
     )
     .unwrap();
     let scene = SceneLibrary::new(dir.path(), None)
         .load(&SceneName::new("wooden-box-clutter").unwrap())
         .unwrap()
         .scene;
-    let standing = run(&BatchResources::for_scene(scene).unwrap(), grasp, 2);
-    assert_eq!(standing.reverse_hit, Some(true), "{standing:?}");
+    let moved = run(&BatchResources::for_scene(scene).unwrap(), grasp, 2);
+    assert_eq!(moved.reverse_hit, Some(false), "{moved:?}");
 }

@@ -29,10 +29,16 @@ pub struct DetractorParams {
     pub finger_scale: f64,
     /// σ_c² of the finger sigmoid `ρ(1 + exp(d/σ_c²))⁻¹`, m (default `0.02`).
     pub finger_edge_length: f64,
-    /// Gain of the closing field near clutter edges relative to the opening one, 1 (default `1`;
-    /// 4 and 8 avoided no more contacts in the box scene and cost grasps near clutter).
+    /// Gain of the closing field near clutter edges relative to the opening one, 1 (default `8`).
+    ///
+    /// Measured with `grasplab demonstrations grasps --scene paddle-clutter --shipped --seeds 1
+    /// --detractor ...` and a wine bottle in the approach corridor: with both gains at 1 the
+    /// reactive reach touched it in 21 of 25 trials (the reverse check in 23), at 4 in 6, at 8 in
+    /// none, with the demonstrations' mean reward 0.04, 0.18 and 0.13; raising the palm's
+    /// `reach_scale` instead also avoided it but pushed the hand off the target (mean 0.03–0.06).
     pub clutter_closing: f64,
-    /// Gain of the reaching field of clutter evaluated at each fingertip, 1 (default `1`).
+    /// Gain of the reaching field of clutter evaluated at each fingertip, 1 (default `8`, see
+    /// `clutter_closing`).
     pub tip_gain: f64,
     /// σ_d of the reaching field of clutter at the fingertips, m (default `0.05`, as at the palm).
     pub tip_width: f64,
@@ -47,19 +53,11 @@ impl Default for DetractorParams {
             finger_weight_scales: [400.0, 400.0, 1100.0],
             finger_scale: 200.0,
             finger_edge_length: 0.02,
-            clutter_closing: 1.0,
-            tip_gain: 1.0,
+            clutter_closing: 8.0,
+            tip_gain: 8.0,
             tip_width: 0.05,
         }
     }
-}
-
-// TEMPORARY tuning hook, removed before commit.
-fn env_or(name: &str, default: f64) -> f64 {
-    std::env::var(name)
-        .ok()
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(default)
 }
 
 impl DetractorParams {
@@ -263,7 +261,10 @@ mod tests {
         p.set("tip_gain", 3.0).unwrap();
         assert_eq!(p.tip_gain, 3.0);
         assert_eq!(
-            DetractorParams { tip_gain: 1.0, ..p },
+            DetractorParams {
+                tip_gain: DetractorParams::default().tip_gain,
+                ..p
+            },
             DetractorParams::default()
         );
         assert!(p.set("tip_gian", 1.0).unwrap_err().contains("tip_gain"));
