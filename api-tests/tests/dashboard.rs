@@ -215,11 +215,12 @@ fn a_user_creates_a_session_runs_and_inspects_trials_uploads_grasps_and_stops_a_
     b.scroll_to(GRASPS_MESSAGE);
     b.screenshot("06-grasps-rejected");
 
-    // A background run of 20, shown as a progress bar, stopped after its first trials.
-    b.fill(RUN_COUNT, "20");
+    // A background run of 500 (far more than the test waits for, so that the stop lands mid-run even
+    // on a loaded machine), shown as a progress bar, stopped after its first trials.
+    b.fill(RUN_COUNT, "500");
     b.click(RUN_N);
     b.wait_displayed(PROGRESS);
-    b.wait_attr_eq(PROGRESS, "max", "20");
+    b.wait_attr_eq(PROGRESS, "max", "500");
     b.wait_number(PROGRESS, "value", ">= 1", |v| v >= 1);
     let (_, session) = s.get(&format!("/api/sessions/{id}"));
     let run = session["active_run"]
@@ -240,7 +241,7 @@ fn a_user_creates_a_session_runs_and_inspects_trials_uploads_grasps_and_stops_a_
     });
     assert_eq!(stopped["state"], "stopped", "{stopped}");
     let done = stopped["completed"].as_u64().unwrap();
-    assert!((1..20).contains(&done), "{stopped}");
+    assert!((1..500).contains(&done), "{stopped}");
     b.wait_until("the progress bar to go", WAIT, |b| {
         if b.is_displayed(PROGRESS) {
             Err("still shown".into())
