@@ -414,6 +414,25 @@ mod tests {
         Isometry3::from_parts(s.start_in_world.coords.into(), s.world_from_hand_start)
     }
 
+    /// The grasp from the side, 0.55 m ahead, that the detractor tests plan to.
+    fn side_grasp() -> Isometry3<f64> {
+        pose(
+            [0.55, 0.05, 0.20],
+            UnitQuaternion::from_euler_angles(0.0, std::f64::consts::FRAC_PI_2, 0.0),
+        )
+    }
+
+    /// A request from the demonstration's start to `grasp` among no edges.
+    fn bare_request<'a>(grasp: &Isometry3<f64>) -> PlanRequest<'a> {
+        PlanRequest {
+            world_from_hand_start: start(),
+            world_from_hand_grasp: *grasp,
+            ecvds_in_world: &[],
+            clutter_in_world: &[],
+            finger_start: None,
+        }
+    }
+
     /// A wall of vertical clutter edges at x = `x`, spanning y in [y0, y1] and z in [0, 0.5].
     fn clutter(x: f64, y0: f64, y1: f64) -> Vec<Ecvd> {
         let mut out = Vec::new();
@@ -506,17 +525,8 @@ mod tests {
     fn detractors_keep_the_hand_further_from_clutter_and_it_still_arrives() {
         let skill = skill();
         let hand = BarrettHand::default();
-        let grasp = pose(
-            [0.55, 0.05, 0.20],
-            UnitQuaternion::from_euler_angles(0.0, std::f64::consts::FRAC_PI_2, 0.0),
-        );
-        let mut request = PlanRequest {
-            world_from_hand_start: start(),
-            world_from_hand_grasp: grasp,
-            ecvds_in_world: &[],
-            clutter_in_world: &[],
-            finger_start: None,
-        };
+        let grasp = side_grasp();
+        let mut request = bare_request(&grasp);
         let without = plan(
             &skill,
             &request,
@@ -576,17 +586,8 @@ mod tests {
     fn clutter_keeps_the_fingertips_further_away_than_the_same_edges_on_the_target() {
         let skill = skill();
         let hand = BarrettHand::default();
-        let grasp = pose(
-            [0.55, 0.05, 0.20],
-            UnitQuaternion::from_euler_angles(0.0, std::f64::consts::FRAC_PI_2, 0.0),
-        );
-        let mut request = PlanRequest {
-            world_from_hand_start: start(),
-            world_from_hand_grasp: grasp,
-            ecvds_in_world: &[],
-            clutter_in_world: &[],
-            finger_start: None,
-        };
+        let grasp = side_grasp();
+        let mut request = bare_request(&grasp);
         let bare = plan(&skill, &request, &PlanParams::default(), &hand).unwrap();
         // A short vertical edge 3 cm beside where a fingertip passes at 40 % of the motion,
         // further from the palm than the palm's own field reaches.
