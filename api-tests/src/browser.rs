@@ -501,6 +501,13 @@ async fn connect(
         "goog:chromeOptions".into(),
         json!({"binary": chromium.display().to_string(), "args": args}),
     );
+    // The embedded Rerun viewer compiles and renders its 40 MB wasm on the page's renderer
+    // thread with a software rasteriser; on a loaded 2-core machine that held even a one-line
+    // script past WebDriver's default 30 s ("script timeout"). Give scripts and loads longer.
+    caps.insert(
+        "timeouts".into(),
+        json!({"script": 120_000, "pageLoad": 300_000}),
+    );
     ClientBuilder::new(hyper_util::client::legacy::connect::HttpConnector::new())
         .capabilities(caps)
         .connect(driver)
