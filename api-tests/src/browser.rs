@@ -430,6 +430,25 @@ impl Browser {
         path
     }
 
+    /// Sets the window to `width` × `height` px (restore with [`WINDOW`]) and gives the page's
+    /// resize handlers a moment to lay out again.
+    pub fn resize(&self, width: u32, height: u32) {
+        self.rt
+            .block_on(self.client().set_window_size(width, height))
+            .expect("resize the window");
+        std::thread::sleep(Duration::from_millis(500));
+    }
+
+    /// How far the page is wider than the window, px (0: nothing sticks out sideways).
+    pub fn horizontal_overflow(&self) -> i64 {
+        self.js(
+            "return document.documentElement.scrollWidth - document.documentElement.clientWidth;",
+            vec![],
+        )
+        .as_i64()
+        .unwrap_or(i64::MAX)
+    }
+
     /// Saves a PNG of the window as `<artifacts>/<name>.png` and returns its path.
     pub fn screenshot(&self, name: &str) -> PathBuf {
         let png = self

@@ -35,6 +35,9 @@ pub struct Server {
     _data: Option<tempfile::TempDir>,
     /// Base URL, e.g. `http://127.0.0.1:40123`.
     pub url: String,
+    /// The access token the server printed at start (it generates one when bound beyond
+    /// loopback without `--token-file`).
+    pub printed_token: Option<String>,
     agent: ureq::Agent,
 }
 
@@ -47,8 +50,16 @@ impl Server {
     /// Starts `grasplab serve` on `addr` (e.g. the address of a server just killed, to restart
     /// it where its clients reconnect) with `data_dir`, and waits for its listening line.
     pub fn start_at(data_dir: &Path, addr: &str) -> Self {
+        Self::start_with(data_dir, addr, &[])
+    }
+
+    /// Like [`start_at`](Self::start_at), with more `serve` options. A server bound to the
+    /// unspecified address (`0.0.0.0:0`) is reached over loopback.
+    pub fn start_with(data_dir: &Path, addr: &str, options: &[&str]) -> Self {
         let mut child = Command::new(binary())
-            .args(["serve", "--addr", addr, "--data-dir"])
+            .args(["serve", "--addr", addr])
+            .args(options)
+            .arg("--data-dir")
             .arg(data_dir)
             .env("RUST_LOG", "warn")
             .stdout(Stdio::piped())
@@ -56,15 +67,27 @@ impl Server {
             .spawn()
             .expect("start grasplab");
         let stdout = child.stdout.take().expect("piped stdout");
+        let mut stdout = BufReader::new(stdout);
         let mut line = String::new();
-        BufReader::new(stdout)
-            .read_line(&mut line)
-            .expect("read listening line");
+        stdout.read_line(&mut line).expect("read listening line");
         let url = line
             .trim()
             .strip_prefix("grasplab listening on ")
             .unwrap_or_else(|| panic!("unexpected first line {line:?}"))
-            .to_owned();
+            .replace("://0.0.0.0:", "://127.0.0.1:");
+        // A generated token is printed on the next line, at once; an open server prints nothing
+        // more, so the line is only read when the server needs a token it generated.
+        let needs_generated = !addr.starts_with("127.") && !options.contains(&"--token-file");
+        let printed_token = needs_generated.then(|| {
+            let mut line = String::new();
+            stdout.read_line(&mut line).expect("read the token line");
+            line.trim()
+                .strip_prefix("grasplab access token: ")
+                .unwrap_or_else(|| panic!("unexpected second line {line:?}"))
+                .to_owned()
+        });
+        // Keep draining stdout so the server never blocks on a full pipe.
+        std::thread::spawn(move || std::io::copy(&mut stdout, &mut std::io::sink()));
         let agent: ureq::Agent = ureq::Agent::config_builder()
             .http_status_as_error(false)
             .timeout_global(Some(Duration::from_secs(60)))
@@ -74,6 +97,7 @@ impl Server {
             child,
             _data: None,
             url,
+            printed_token,
             agent,
         }
     }
@@ -150,16 +174,44 @@ impl Server {
     /// Sends a request with an optional raw body; returns the status and the JSON answer
     /// (`Null` for an empty answer).
     pub fn raw(&self, method: &str, path: &str, body: Option<&[u8]>) -> (u16, Value) {
+        self.raw_as(None, method, path, body)
+    }
+
+    /// [`raw`](Self::raw) with `Authorization: Bearer TOKEN` when `token` is given.
+    pub fn raw_as(
+        &self,
+        token: Option<&str>,
+        method: &str,
+        path: &str,
+        body: Option<&[u8]>,
+    ) -> (u16, Value) {
         let url = format!("{}{}", self.url, path);
+        let bearer = token.map(|t| format!("Bearer {t}"));
         let res = match (method, body) {
-            ("GET", _) => self.agent.get(&url).call(),
-            ("DELETE", _) => self.agent.delete(&url).call(),
-            ("POST", Some(b)) => self
-                .agent
-                .post(&url)
-                .header("content-type", "application/json")
-                .send(b),
-            ("POST", None) => self.agent.post(&url).send_empty(),
+            ("GET", _) => {
+                let mut r = self.agent.get(&url);
+                if let Some(b) = &bearer {
+                    r = r.header("authorization", b);
+                }
+                r.call()
+            }
+            ("DELETE", _) => {
+                let mut r = self.agent.delete(&url);
+                if let Some(b) = &bearer {
+                    r = r.header("authorization", b);
+                }
+                r.call()
+            }
+            ("POST", body) => {
+                let mut r = self.agent.post(&url);
+                if let Some(b) = &bearer {
+                    r = r.header("authorization", b);
+                }
+                match body {
+                    Some(b) => r.header("content-type", "application/json").send(b),
+                    None => r.send_empty(),
+                }
+            }
             _ => panic!("unsupported method {method}"),
         };
         let mut res = res.unwrap_or_else(|e| panic!("{method} {path}: {e}"));

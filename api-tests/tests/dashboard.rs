@@ -1,7 +1,9 @@
 //! The dashboard in a real headless chromium against the real `grasplab` binary (issue 12): a
-//! user creates a session from the form, runs trials and watches the charts, the heatmap and the
-//! trial table grow, opens a trial, uploads a good and a broken grasps file, runs and stops a
-//! background run, and sees the page recover by itself from a `kill -9` of the server.
+//! user creates a session from the form with a demonstration motion of their own, runs trials and
+//! watches the charts (with the scene's oracle), the heatmap and the trial table grow, turns the
+//! heatmap to other dimensions, opens a trial, uploads a good and a broken grasps file, runs and
+//! stops a background run, stops another with the emergency stop, and sees the page recover by
+//! itself from a `kill -9` of the server.
 //!
 //! Elements are found by the `data-testid` contract in notes/common3.md. Every step saves a
 //! screenshot under `<target dir>/test-artifacts/dashboard/` (or `$GRASPLAB_TEST_ARTIFACTS`);
@@ -32,6 +34,7 @@ const TRIAL_ROW: &str = "tr[data-testid=trial-row]";
 const TRIAL_DETAIL: &str = "[data-testid=trial-detail]";
 const GRASPS_FILE: &str = "input[type=file][data-testid=grasps-file]";
 const GRASPS_MESSAGE: &str = "[data-testid=grasps-message]";
+const ESTOP: &str = "button[data-testid=estop]";
 
 /// The session's committed trials, from the REST API.
 fn rest_trials(s: &Server, id: &str) -> Vec<Value> {
@@ -107,6 +110,10 @@ fn a_user_creates_a_session_runs_and_inspects_trials_uploads_grasps_and_stops_a_
         "input[type=checkbox][data-testid=new-session-use-demos]",
         true,
     );
+    // The session reaches with a demonstration motion uploaded from the form.
+    let motion =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenes/demonstrations/reach-to-grasp.csv");
+    b.choose_file("input[type=file][data-testid=new-session-motion]", &motion);
     b.scroll_to("[data-testid=new-session]");
     b.screenshot("01-new-session-form");
     b.click("button[data-testid=new-session-submit]");
@@ -131,6 +138,17 @@ fn a_user_creates_a_session_runs_and_inspects_trials_uploads_grasps_and_stops_a_
         "{session}"
     );
     let learner = session["learner_id"].as_str().unwrap().to_owned();
+    let (_, demos) = s.get("/api/demonstrations");
+    let demos = demos.as_array().expect("a list").clone();
+    assert_eq!(demos.len(), 1, "the form uploaded the motion: {demos:?}");
+    assert_eq!(session["demonstration"], demos[0]["id"], "{session}");
+    // The box's landscape report ships with the server: its oracle is drawn on the reward chart.
+    let oracle = session["oracle"]["mean"]
+        .as_f64()
+        .unwrap_or_else(|| panic!("the shipped scene has an oracle: {session}"));
+    b.wait_attr(REWARD_CHART, "data-oracle", "the session's oracle", |v| {
+        v.parse::<f64>().is_ok_and(|v| (v - oracle).abs() < 1e-9)
+    });
     b.wait_attr_eq(CONNECTION, "data-state", "live");
     wait_trials_shown(&b, 0);
     b.wait_for("iframe[data-testid=viewer]");
@@ -149,6 +167,12 @@ fn a_user_creates_a_session_runs_and_inspects_trials_uploads_grasps_and_stops_a_
     let numbers: Vec<u64> = trials.iter().map(|t| t["n"].as_u64().unwrap()).collect();
     assert_eq!(numbers, [1, 2, 3]);
     assert_eq!(table_trials(&b), numbers);
+    // The heatmap turns to another pair of grasp parameters.
+    b.wait_attr_eq(HEATMAP, "data-dims", "0,1");
+    b.select("select[data-testid=merit-dim-x]", "2");
+    b.wait_attr_eq(HEATMAP, "data-dims", "2,1");
+    b.select("select[data-testid=merit-dim-x]", "0");
+    b.wait_attr_eq(HEATMAP, "data-dims", "0,1");
     let view = b.screenshot_page("session-view");
     if std::env::var("GRASPLAB_UPDATE_SCREENSHOT").is_ok_and(|v| v == "1") {
         let docs = Path::new(env!("CARGO_MANIFEST_DIR")).join("../web/docs");
@@ -254,6 +278,55 @@ fn a_user_creates_a_session_runs_and_inspects_trials_uploads_grasps_and_stops_a_
     wait_trials_shown(&b, total);
     b.scroll_to(REWARD_CHART);
     b.screenshot("08-run-stopped");
+
+    // Another run, stopped by the emergency stop, which stops every run.
+    wait_enabled(&b, RUN_N);
+    b.click(RUN_N);
+    b.wait_displayed(PROGRESS);
+    let run = b.wait_until("the second run to start", WAIT, |_| {
+        let (_, session) = s.get(&format!("/api/sessions/{id}"));
+        session["active_run"]
+            .as_str()
+            .map(str::to_owned)
+            .ok_or_else(|| session.to_string())
+    });
+    wait_enabled(&b, ESTOP);
+    b.click(ESTOP);
+    let stopped = b.wait_until("the emergency stop to stop the run", WAIT, |_| {
+        let (_, r) = s.get(&format!("/api/sessions/{id}/runs/{run}"));
+        if r["state"] == "running" {
+            Err(r.to_string())
+        } else {
+            Ok(r)
+        }
+    });
+    assert_eq!(stopped["state"], "stopped", "{stopped}");
+    assert!(stopped["completed"].as_u64().unwrap() < 500, "{stopped}");
+    b.wait_until(
+        "the progress bar to go after the emergency stop",
+        WAIT,
+        |b| {
+            if b.is_displayed(PROGRESS) {
+                Err("still shown".into())
+            } else {
+                Ok(())
+            }
+        },
+    );
+    let total = rest_trials(&s, &id).len() as u64;
+    wait_trials_shown(&b, total);
+
+    // In a narrow window (a phone, a side-by-side window) the session view still fits its
+    // width: the panels stack instead of sticking out.
+    b.resize(420, 900);
+    assert!(
+        b.horizontal_overflow() <= 1,
+        "the session view is {} px wider than a 420 px window",
+        b.horizontal_overflow()
+    );
+    b.scroll_to(REWARD_CHART);
+    b.screenshot("08b-narrow-window");
+    b.resize(api_tests::browser::WINDOW.0, api_tests::browser::WINDOW.1);
 
     // The sessions list shows the session with its trials.
     b.goto(&format!("{}/#/sessions", s.url));

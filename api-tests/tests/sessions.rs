@@ -213,8 +213,22 @@ fn session_requests_with_bad_input_are_refused() {
     assert_eq!(status, 422, "{v}");
     let (status, v) = s.post("/api/sessions/nope/runs", &json!({"trials": 2}));
     assert_eq!(status, 404, "{v}");
+    let (status, v) = s.post(
+        "/api/sessions",
+        &json!({"scene": "wooden-box", "demonstration": "no-such-demo"}),
+    );
+    assert_eq!(status, 422, "{v}");
+    assert!(
+        v["message"]
+            .as_str()
+            .unwrap()
+            .starts_with("demonstration: "),
+        "{v}"
+    );
     let (_, list) = s.get("/api/sessions");
     assert_eq!(list, json!([]));
+    let (_, learners) = s.get("/api/learners");
+    assert_eq!(learners, json!([]), "a refused session leaves no learner");
     let (_, doc) = s.get("/api/openapi.json");
     assert!(doc["paths"]["/api/sessions/{id}/events"].is_object());
 }

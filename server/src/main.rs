@@ -19,6 +19,20 @@ struct Cli {
     command: Command,
 }
 
+/// Who may change the lab (README, "Access").
+#[derive(Debug, clap::Args)]
+struct AccessArgs {
+    /// File holding the access token that mutating requests and WebSocket upgrades must carry
+    /// (`Authorization: Bearer TOKEN`). Without it, a server bound beyond loopback generates a
+    /// token and prints it once; one bound to loopback is open.
+    #[arg(long)]
+    token_file: Option<PathBuf>,
+    /// An origin (`https://lab.example:8443`) whose pages may call the API (CORS); repeat for
+    /// more. Default: none, the dashboard is same-origin.
+    #[arg(long = "allow-origin", value_name = "ORIGIN")]
+    allow_origins: Vec<String>,
+}
+
 #[derive(Debug, Subcommand)]
 enum Command {
     /// Run the lab server (REST API under /api, the Rerun web viewer under /viewer/).
@@ -32,6 +46,13 @@ enum Command {
         /// Directory of the shipped scenes (default: the repository's scenes/).
         #[arg(long)]
         scenes_dir: Option<PathBuf>,
+        /// Directory of `bench landscape` reports (`<dir>/<scene>/reevaluated.csv`), where the
+        /// shipped scenes' oracles shown beside a session's rewards are read (default: the
+        /// repository's server/docs/landscapes/).
+        #[arg(long)]
+        oracle_dir: Option<PathBuf>,
+        #[command(flatten)]
+        access: AccessArgs,
         #[command(flatten)]
         rerun: cli::rerun_sinks::RerunSinkArgs,
     },
@@ -107,8 +128,17 @@ fn main() -> anyhow::Result<()> {
             addr,
             data_dir,
             scenes_dir,
+            oracle_dir,
+            access,
             rerun,
-        } => serve(addr, data_dir, scenes_dir, rerun.sinks(addr.ip())),
+        } => serve(
+            addr,
+            data_dir,
+            scenes_dir,
+            oracle_dir,
+            &access,
+            rerun.sinks(addr.ip()),
+        ),
         Command::Figures {
             figure: FigureCommand::Dmp { out },
         } => {
@@ -183,19 +213,43 @@ fn serve(
     addr: SocketAddr,
     data_dir: PathBuf,
     scenes_dir: Option<PathBuf>,
+    oracle_dir: Option<PathBuf>,
+    access: &AccessArgs,
     sinks: grasplab::telemetry::RecordingSinks,
 ) -> anyhow::Result<()> {
+    let (token, token_source) = grasplab::http::token_for(addr.ip(), access.token_file.as_deref())?;
+    let allowed_origins = access
+        .allow_origins
+        .iter()
+        .map(|o| {
+            let ok = (o.starts_with("http://") || o.starts_with("https://"))
+                && !o.trim_end_matches('/').contains(['?', '#', ' '])
+                && o.matches('/').count() == 2;
+            anyhow::ensure!(
+                ok,
+                "--allow-origin {o:?}: an origin is scheme://host[:port], without a path"
+            );
+            o.parse::<axum::http::HeaderValue>()
+                .with_context(|| format!("--allow-origin {o:?}"))
+        })
+        .collect::<anyhow::Result<Vec<_>>>()?;
     let store = Store::open(&data_dir)
         .with_context(|| format!("opening the database in {}", data_dir.display()))?;
     let scenes_dir = scenes_dir
         .unwrap_or_else(|| std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenes"));
     let state = AppState::load_with_sinks(
         Arc::new(store),
-        SceneLibrary::new(scenes_dir, Some(&data_dir)),
+        SceneLibrary::new(scenes_dir, Some(&data_dir))
+            .with_oracle_dir(oracle_dir.unwrap_or_else(SceneLibrary::shipped_oracle_dir)),
         Arc::new(grasplab::session::BackendFactory::default()),
         sinks,
     )
     .map_err(|e| anyhow::anyhow!("loading the stored learners and demonstrations: {e}"))?;
+    let mut state = state;
+    state.access = Arc::new(grasplab::http::AccessPolicy {
+        token: token.clone(),
+        allowed_origins,
+    });
     tracing::info!(
         learners = state.learners.len(),
         sessions = state.sessions.len(),
@@ -210,6 +264,14 @@ fn serve(
         let local = listener.local_addr()?;
         // Scripts and the api-tests read this line to learn the port when --addr has port 0.
         println!("grasplab listening on http://{local}");
+        // Printed once, on the line after, for the operator (and scripts) to pass on.
+        if let (Some(token), grasplab::http::TokenSource::Generated) = (&token, &token_source) {
+            println!("grasplab access token: {}", token.reveal());
+        }
+        match (&token, &token_source) {
+            (None, _) => tracing::info!("open: no access token (loopback only)"),
+            (Some(_), source) => tracing::info!(?source, "mutating requests need the access token"),
+        }
         tracing::info!(%local, "listening");
         axum::serve(listener, app(state))
             .with_graceful_shutdown(shutdown_signal())

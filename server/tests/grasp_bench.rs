@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
-use grasplab::lab::Learners;
+use grasplab::lab::{Demonstrations, Learners};
 use grasplab::scene::SceneLibrary;
 use grasplab::session::grasp_benchmark::{
     BenchmarkParams, ObjectPlan, from_store, read_oracle, run, write_outputs,
@@ -25,6 +25,7 @@ fn one_short_run_writes_the_table_the_trials_and_figure_12() {
     let sessions = Sessions::load(
         store.clone(),
         learners,
+        Arc::new(Demonstrations::load(store.clone()).unwrap()),
         Arc::new(SceneLibrary::new(scenes, Some(&data))),
         Arc::new(BackendFactory::default()),
     )

@@ -4,6 +4,7 @@
 // data are re-read from the server instead of trusted from before.
 import { api } from "./api/client";
 import type { SessionEvent } from "./api/types";
+import { accessToken, askForToken, tokenQuery } from "./access";
 
 export type ConnectionState = "live" | "reconnecting";
 
@@ -61,9 +62,13 @@ export class Connection {
   private open(): void {
     if (this.closed) return;
     const scheme = location.protocol === "https:" ? "wss" : "ws";
-    const ws = new WebSocket(`${scheme}://${location.host}/api/sessions/${encodeURIComponent(this.session!)}/events`);
+    const ws = new WebSocket(`${scheme}://${location.host}/api/sessions/${encodeURIComponent(this.session!)}/events${tokenQuery()}`);
     this.socket = ws;
-    ws.onopen = () => this.wentLive();
+    let opened = false;
+    ws.onopen = () => {
+      opened = true;
+      this.wentLive();
+    };
     ws.onmessage = (m) => {
       try {
         this.onEvent(JSON.parse(String(m.data)) as SessionEvent);
@@ -74,9 +79,19 @@ export class Connection {
     ws.onclose = () => {
       if (this.closed) return;
       this.lost();
+      if (!opened && !accessToken()) void this.askIfTokenNeeded();
       this.timer = window.setTimeout(() => this.open(), this.retry);
       this.retry = Math.min(this.retry * 2, RETRY_MAX_MS);
     };
+  }
+
+  /** A refused upgrade looks like any lost connection; the health answer tells whether the
+   * server wants its token, and then the user is asked for it. */
+  private async askIfTokenNeeded(): Promise<void> {
+    const health = await api.health().catch(() => null);
+    if (health?.token_required && !accessToken()) {
+      await askForToken("Watching a session's live events needs this server's access token.");
+    }
   }
 
   private poll(): void {

@@ -7,7 +7,7 @@ use std::sync::Arc;
 use anyhow::{Context, bail};
 use indicatif::{ProgressBar, ProgressStyle};
 
-use grasplab::lab::Learners;
+use grasplab::lab::{Demonstrations, Learners};
 use grasplab::scene::SceneLibrary;
 use grasplab::session::{
     Backend, BackendFactory, LearnerOptions, SessionSettings, SessionSpec, Sessions, TrialRecord,
@@ -68,10 +68,18 @@ pub fn open_sessions_with_sinks(
     );
     let scenes_dir =
         scenes_dir.unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../scenes"));
+    let demonstrations = Arc::new(
+        Demonstrations::load(store.clone())
+            .map_err(|e| anyhow::anyhow!("loading demonstrations: {e}"))?,
+    );
     Ok(Sessions::load_with_sinks(
         store,
         learners,
-        Arc::new(SceneLibrary::new(scenes_dir, Some(data_dir))),
+        demonstrations,
+        Arc::new(
+            SceneLibrary::new(scenes_dir, Some(data_dir))
+                .with_oracle_dir(SceneLibrary::shipped_oracle_dir()),
+        ),
         Arc::new(BackendFactory::default()),
         sinks,
     )?)
@@ -91,6 +99,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<String> {
         settings: SessionSettings {
             learner: LearnerOptions::default(),
             use_demonstrations: !args.no_demonstrations,
+            demonstration: None,
         },
     })?;
     let bar = ProgressBar::new(u64::from(args.trials));

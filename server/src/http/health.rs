@@ -16,6 +16,8 @@ pub struct Health {
     pub uptime_s: f64,
     /// Number of hosted learners.
     pub learners: usize,
+    /// Whether changes and WebSocket upgrades need the access token (README, "Access").
+    pub token_required: bool,
 }
 
 /// Liveness probe.
@@ -27,5 +29,6 @@ pub async fn health(State(state): State<AppState>) -> Json<Health> {
         version: env!("CARGO_PKG_VERSION"),
         uptime_s: state.started.elapsed().as_secs_f64(),
         learners: state.learners.len(),
+        token_required: state.access.token.is_some(),
     })
 }

@@ -3,6 +3,7 @@
 //! Only this module knows the wire format; handlers translate DTOs to lab calls and run any
 //! blocking work (search, SQLite commits) on the blocking pool.
 
+mod access;
 mod dashboard;
 mod demonstrations;
 mod error;
@@ -17,6 +18,7 @@ mod sessions;
 mod test_support;
 mod viewer;
 
+pub use access::{AccessError, AccessPolicy, MIN_TOKEN_CHARS, Token, TokenSource, token_for};
 pub use error::{ApiError, ErrorBody};
 
 use crate::lab::{Demonstrations, Learners};
@@ -46,6 +48,8 @@ pub struct AppState {
     pub scenes: Arc<SceneLibrary>,
     /// The grasp sessions.
     pub sessions: Arc<Sessions>,
+    /// Who may change the lab (open by default: loopback without a token).
+    pub access: Arc<AccessPolicy>,
 }
 
 impl AppState {
@@ -76,20 +80,23 @@ impl AppState {
         sinks: crate::telemetry::RecordingSinks,
     ) -> Result<Self, Box<dyn std::error::Error + Send + Sync>> {
         let learners = Arc::new(Learners::load(store.clone())?);
+        let demonstrations = Arc::new(Demonstrations::load(store.clone())?);
         let scenes = Arc::new(scenes);
         let sessions = Arc::new(Sessions::load_with_sinks(
             store.clone(),
             learners.clone(),
+            demonstrations.clone(),
             scenes.clone(),
             factory,
             sinks,
         )?);
         Ok(Self {
             learners,
-            demonstrations: Arc::new(Demonstrations::load(store)?),
+            demonstrations,
             started: Instant::now(),
             scenes,
             sessions,
+            access: Arc::new(AccessPolicy::default()),
         })
     }
 }
@@ -162,9 +169,10 @@ async fn refuse_oversized(
 
 /// The application router.
 pub fn app(state: AppState) -> Router {
+    let access = state.access.clone();
     let (router, api) = routes().split_for_parts();
     let api = Arc::new(api);
-    router
+    let router = router
         .merge(viewer::routes())
         .route(
             "/api/openapi.json",
@@ -176,8 +184,33 @@ pub fn app(state: AppState) -> Router {
         .fallback(dashboard::serve)
         .layer(DefaultBodyLimit::max(MAX_BODY_BYTES))
         .layer(axum::middleware::from_fn(refuse_oversized))
-        .layer(tower_http::trace::TraceLayer::new_for_http())
-        .with_state(state)
+        // The token is checked before a body is read or its size judged.
+        .layer(axum::middleware::from_fn_with_state(
+            access.clone(),
+            access::require_token,
+        ))
+        .layer(tower_http::trace::TraceLayer::new_for_http());
+    // Without allowed origins no CORS header is sent, so browsers keep other origins' pages
+    // from reading answers and from sending anything but simple requests (which need the token
+    // anyway when the server is reachable from elsewhere).
+    let router = if access.allowed_origins.is_empty() {
+        router
+    } else {
+        router.layer(
+            tower_http::cors::CorsLayer::new()
+                .allow_origin(access.allowed_origins.clone())
+                .allow_methods([
+                    axum::http::Method::GET,
+                    axum::http::Method::POST,
+                    axum::http::Method::DELETE,
+                ])
+                .allow_headers([
+                    axum::http::header::AUTHORIZATION,
+                    axum::http::header::CONTENT_TYPE,
+                ]),
+        )
+    };
+    router.with_state(state)
 }
 
 #[cfg(test)]

@@ -55,6 +55,19 @@ pub struct CreateSessionRequest {
     pub learner: Option<SessionLearnerIn>,
     /// Use the scene's demonstrated grasps as the learner's prior data (default true).
     pub use_demonstrations: Option<bool>,
+    /// An uploaded demonstration's id (`POST /api/demonstrations`): the session reaches with
+    /// the skill learned from it instead of the scene's motion demonstration.
+    pub demonstration: Option<String>,
+}
+
+/// The oracle of a session's scene: the best mean reward `grasplab bench landscape` measured
+/// over 10 seeds at its best re-evaluated grasp.
+#[derive(Debug, Serialize, ToSchema)]
+pub struct OracleOut {
+    /// The best re-evaluated mean reward.
+    pub mean: f64,
+    /// Its standard deviation over the re-run seeds.
+    pub std: f64,
 }
 
 /// A background run's progress.
@@ -95,6 +108,11 @@ pub struct SessionOut {
     pub learner_id: String,
     /// Whether the scene's demonstrated grasps are prior data.
     pub use_demonstrations: bool,
+    /// The uploaded demonstration the session reaches with; null: the scene's own.
+    pub demonstration: Option<String>,
+    /// The scene's measured oracle, when the server knows one (shipped scenes with a landscape
+    /// report); learning is judged by how close the last trials' rewards come to it.
+    pub oracle: Option<OracleOut>,
     /// The learner overrides given.
     pub learner: SessionLearnerIn,
     /// Committed trials.
@@ -255,6 +273,11 @@ fn session_out(v: &SessionView) -> SessionOut {
         seed: v.seed,
         learner_id: v.learner.to_string(),
         use_demonstrations: v.settings.use_demonstrations,
+        demonstration: v.settings.demonstration.clone(),
+        oracle: v.oracle.as_ref().map(|o| OracleOut {
+            mean: o.mean,
+            std: o.std,
+        }),
         learner: SessionLearnerIn {
             signal_std: l.signal_std,
             noise_std: l.noise_std,
@@ -335,6 +358,7 @@ pub async fn create_session(
                 kernel_widths: learner.kernel_widths,
             },
             use_demonstrations: req.use_demonstrations.unwrap_or(true),
+            demonstration: req.demonstration,
         },
     };
     let sessions = state.sessions.clone();

@@ -10,7 +10,7 @@ use axum::http::{Request, StatusCode};
 use serde_json::Value;
 use tower::ServiceExt;
 
-use super::{AppState, app};
+use super::{AccessPolicy, AppState, app};
 use crate::scene::SceneLibrary;
 use crate::store::Store;
 
@@ -27,8 +27,18 @@ pub fn test_app_with_data(data: &Path) -> (Router, Arc<Store>) {
 }
 
 fn app_with_scenes(scenes: SceneLibrary) -> (Router, Arc<Store>) {
+    app_with_access(scenes, AccessPolicy::default())
+}
+
+/// The app on an in-memory store with the shipped scenes, demanding what `access` demands.
+pub fn test_app_with_access(access: AccessPolicy) -> (Router, Arc<Store>) {
+    app_with_access(SceneLibrary::shipped(), access)
+}
+
+fn app_with_access(scenes: SceneLibrary, access: AccessPolicy) -> (Router, Arc<Store>) {
     let store = Arc::new(Store::in_memory().expect("in-memory store"));
-    let state = AppState::load(store.clone(), scenes).expect("app state");
+    let mut state = AppState::load(store.clone(), scenes).expect("app state");
+    state.access = Arc::new(access);
     (app(state), store)
 }
 

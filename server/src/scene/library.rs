@@ -75,6 +75,8 @@ pub struct SceneLibrary {
     builtin_dir: PathBuf,
     data_dir: Option<PathBuf>,
     uploaded_dir: Option<PathBuf>,
+    /// Where `bench landscape` reports of the shipped scenes are looked up (`<dir>/<scene>/`).
+    oracle_dir: Option<PathBuf>,
 }
 
 impl SceneLibrary {
@@ -85,7 +87,34 @@ impl SceneLibrary {
             builtin_dir: builtin_dir.into(),
             data_dir: data_dir.map(Path::to_owned),
             uploaded_dir: data_dir.map(|d| d.join("scenes")),
+            oracle_dir: None,
         }
+    }
+
+    /// The same library, looking the shipped scenes' oracles up in `dir` (a directory of
+    /// `bench landscape` reports, one subdirectory per scene, as `server/docs/landscapes/`).
+    pub fn with_oracle_dir(mut self, dir: impl Into<PathBuf>) -> Self {
+        self.oracle_dir = Some(dir.into());
+        self
+    }
+
+    /// The measured oracle of scene `name` ([`super::read_oracle`]), when it is a shipped
+    /// scene and a landscape report of it (or of its plain object) exists. An uploaded scene has
+    /// none: its name says nothing about what was measured. A report that cannot be read is
+    /// logged and taken as none.
+    pub fn oracle(&self, name: &SceneName) -> Option<super::Oracle> {
+        let dir = self.oracle_dir.as_ref()?;
+        let builtin = self
+            .entries()
+            .iter()
+            .any(|(n, source, _)| n == name && *source == SceneSource::Builtin);
+        if !builtin {
+            return None;
+        }
+        super::read_oracle(dir, &super::oracle_candidates(name.as_str()))
+            .map_err(|e| tracing::warn!("{e}"))
+            .ok()
+            .flatten()
     }
 
     /// The library of the repository this crate was built from (`scenes/` beside `server/`).
@@ -94,6 +123,12 @@ impl SceneLibrary {
             Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenes"),
             None,
         )
+    }
+
+    /// The repository's directory of the shipped scenes' landscape reports
+    /// (`server/docs/landscapes/`), where their oracles are read.
+    pub fn shipped_oracle_dir() -> PathBuf {
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/landscapes")
     }
 
     /// Directories references resolve against, in order: the scene's own directory, the

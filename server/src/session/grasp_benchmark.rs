@@ -18,6 +18,7 @@ use super::sessions::Sessions;
 use super::spec::{LearnerOptions, SessionSettings, SessionSpec};
 use super::trial_record::TrialRecord;
 use crate::learner::DEFAULT_SIGNAL_STD;
+pub use crate::scene::Oracle;
 use crate::store::Store;
 
 /// The objects of Section 4.2 with the paper's runs and trials per run: the paddle three times
@@ -185,17 +186,6 @@ impl RunResult {
     }
 }
 
-/// The best re-evaluated grasp of a `bench landscape` run.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Oracle {
-    /// Its mean reward over the re-run seeds.
-    pub mean: f64,
-    /// Their sample standard deviation.
-    pub std: f64,
-    /// The `reevaluated.csv` it was read from.
-    pub source: PathBuf,
-}
-
 /// Reads the oracle of `plan` from `dir`: `<dir>/<scene>/reevaluated.csv` if that exists, else
 /// the plain scene's `<dir>/<object>/reevaluated.csv` (the grasps are in the object frame, so
 /// the plain scene's best is the object's; clutter can only lower it), else none.
@@ -203,47 +193,12 @@ pub struct Oracle {
 /// # Errors
 /// If a file exists but has no `mean` column or an unparsable mean.
 pub fn read_oracle(dir: &Path, plan: &ObjectPlan) -> Result<Option<Oracle>, GraspBenchmarkError> {
-    for name in [&plan.scene, &plan.object] {
-        let path = dir.join(name).join("reevaluated.csv");
-        let Ok(text) = std::fs::read_to_string(&path) else {
-            continue;
-        };
-        let bad = |reason: String| GraspBenchmarkError::Oracle {
-            path: path.clone(),
-            reason,
-        };
-        let mut lines = text.lines();
-        let header: Vec<&str> = lines.next().unwrap_or("").split(',').collect();
-        let column = |name: &str| {
-            header
-                .iter()
-                .position(|h| h.trim() == name)
-                .ok_or_else(|| bad(format!("no {name:?} column in the header")))
-        };
-        let (m, s) = (column("mean")?, column("std")?);
-        let mut best: Option<(f64, f64)> = None;
-        for (i, line) in lines.enumerate().filter(|(_, l)| !l.trim().is_empty()) {
-            let cells: Vec<&str> = line.split(',').collect();
-            let num = |c: usize| {
-                cells
-                    .get(c)
-                    .and_then(|v| v.trim().parse::<f64>().ok())
-                    .filter(|v| v.is_finite())
-                    .ok_or_else(|| bad(format!("row {}: column {c} is not a number", i + 2)))
-            };
-            let (mean, std) = (num(m)?, num(s)?);
-            if best.is_none_or(|(b, _)| mean > b) {
-                best = Some((mean, std));
-            }
+    crate::scene::read_oracle(dir, &[&plan.scene, &plan.object]).map_err(|e| {
+        GraspBenchmarkError::Oracle {
+            path: e.path,
+            reason: e.reason,
         }
-        let (mean, std) = best.ok_or_else(|| bad("no re-evaluated grasp".into()))?;
-        return Ok(Some(Oracle {
-            mean,
-            std,
-            source: path,
-        }));
-    }
-    Ok(None)
+    })
 }
 
 /// One object's runs and its oracle.
@@ -438,6 +393,7 @@ fn run_session(
         settings: SessionSettings {
             learner: LearnerOptions::default(),
             use_demonstrations: true,
+            demonstration: None,
         },
     })?;
     tracing::info!(session = %session.id(), scene = %plan.scene, seed, "bench grasp run started");
@@ -989,31 +945,5 @@ mod tests {
         );
         let w = ObjectPlan::new("wooden-box", false, Some(1), None);
         assert_eq!((w.scene.as_str(), w.runs, w.trials), ("wooden-box", 1, 40));
-    }
-
-    #[test]
-    fn the_oracle_is_the_best_mean_of_the_scene_or_else_the_plain_object() {
-        let dir = tempfile::tempdir().unwrap();
-        let plan = ObjectPlan::new("wooden-box", true, None, None);
-        assert_eq!(read_oracle(dir.path(), &plan).unwrap(), None);
-        std::fs::create_dir(dir.path().join("wooden-box")).unwrap();
-        let csv = "rank,index,x,y,z,rx,ry,rz,first_reward,mean,std,lifts,seed_1\n\
-                   1,4,0,0,0,0,0,0,0.7,0.6500,0.0500,10,0.6\n\
-                   2,9,0,0,0,0,0,0,0.9,0.7000,0.2000,10,0.7\n";
-        std::fs::write(dir.path().join("wooden-box/reevaluated.csv"), csv).unwrap();
-        let or = read_oracle(dir.path(), &plan).unwrap().unwrap();
-        assert_eq!(
-            (or.mean, or.std),
-            (0.7, 0.2),
-            "the highest mean, whatever its rank"
-        );
-        std::fs::create_dir(dir.path().join("wooden-box-clutter")).unwrap();
-        std::fs::write(
-            dir.path().join("wooden-box-clutter/reevaluated.csv"),
-            "rank,mean\n1,0.5\n",
-        )
-        .unwrap();
-        let err = read_oracle(dir.path(), &plan).unwrap_err().to_string();
-        assert!(err.contains("\"std\""), "{err}");
     }
 }

@@ -21,8 +21,7 @@ use super::trial_record::{
 use crate::lab::{LearnerId, Learners};
 use crate::motion::{GraspSkill, PlanParams};
 use crate::robot::{Robot, SimParams};
-use crate::scene::DemonstratedGrasp;
-use crate::scene::Scene;
+use crate::scene::{DemonstratedGrasp, Oracle, Scene};
 use crate::store::ObservationSource;
 use crate::store::{RunRecord, SessionRecord, Store, TrialRow, now_rfc3339};
 use crate::telemetry::{LearnerFrame, SessionRecording, SessionTrialFrame};
@@ -135,6 +134,8 @@ pub struct SessionView {
     /// Where viewers connect to the session's live recording
     /// (`rerun+http://HOST:PORT/proxy`), when it is served over gRPC.
     pub rerun_url: Option<String>,
+    /// The scene's measured oracle (best re-evaluated mean reward), when one is known.
+    pub oracle: Option<Oracle>,
 }
 
 struct ActiveRun {
@@ -164,6 +165,7 @@ pub struct GraspSession {
     active: Mutex<Option<ActiveRun>>,
     runs: Mutex<Vec<RunView>>,
     recording: Option<SessionRecording>,
+    oracle: Option<Oracle>,
 }
 
 /// The parts a session is built from.
@@ -177,6 +179,7 @@ pub(super) struct SessionParts {
     pub committed: u32,
     pub runs: Vec<RunView>,
     pub recording: Option<SessionRecording>,
+    pub oracle: Option<Oracle>,
 }
 
 fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
@@ -206,6 +209,7 @@ impl GraspSession {
             active: Mutex::new(None),
             runs: Mutex::new(parts.runs),
             recording: parts.recording,
+            oracle: parts.oracle,
         }
     }
 
@@ -222,6 +226,12 @@ impl GraspSession {
     /// The session's scene.
     pub fn scene(&self) -> &Scene {
         &self.scene
+    }
+
+    /// The reach-to-grasp skill the session plans with (its uploaded demonstration's or the
+    /// scene's).
+    pub fn skill(&self) -> &GraspSkill {
+        &self.skill
     }
 
     /// Events from now on. A subscriber that falls [`EVENT_BUFFER`] events behind sees
@@ -254,6 +264,7 @@ impl GraspSession {
                 .as_ref()
                 .and_then(|r| r.grpc_url())
                 .map(str::to_owned),
+            oracle: self.oracle.clone(),
         }
     }
 

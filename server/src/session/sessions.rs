@@ -11,7 +11,8 @@ use super::grasp_session::{GraspSession, SessionParts, SessionView, stored_runs}
 use super::prior::{prior_observations, scene_demonstrated_grasps};
 use super::robot_factory::{Backend, RobotFactory};
 use super::spec::{SessionId, SessionSettings, SessionSpec, trial_seed};
-use crate::lab::{CreateLearner, LabError, LearnerId, Learners};
+use crate::lab::{CreateLearner, DemonstrationId, Demonstrations, LabError, LearnerId, Learners};
+use crate::motion::GraspSkill;
 use crate::scene::{Scene, SceneLibrary, SceneName};
 use crate::store::{SessionRecord, Store, now_rfc3339};
 use crate::telemetry::{RecordingSinks, SessionRecording};
@@ -20,6 +21,8 @@ use crate::telemetry::{RecordingSinks, SessionRecording};
 pub struct Sessions {
     store: Arc<Store>,
     learners: Arc<Learners>,
+    /// The uploaded demonstrations a session may reach with instead of its scene's.
+    demonstrations: Arc<Demonstrations>,
     scenes: Arc<SceneLibrary>,
     factory: Arc<dyn RobotFactory>,
     hosted: RwLock<BTreeMap<SessionId, Arc<GraspSession>>>,
@@ -40,10 +43,18 @@ impl Sessions {
     pub fn load(
         store: Arc<Store>,
         learners: Arc<Learners>,
+        demonstrations: Arc<Demonstrations>,
         scenes: Arc<SceneLibrary>,
         factory: Arc<dyn RobotFactory>,
     ) -> Result<Self, SessionError> {
-        Self::load_with_sinks(store, learners, scenes, factory, RecordingSinks::default())
+        Self::load_with_sinks(
+            store,
+            learners,
+            demonstrations,
+            scenes,
+            factory,
+            RecordingSinks::default(),
+        )
     }
 
     /// Like [`load`](Self::load), every session recording (the rebuilt ones too) also streaming
@@ -51,6 +62,7 @@ impl Sessions {
     pub fn load_with_sinks(
         store: Arc<Store>,
         learners: Arc<Learners>,
+        demonstrations: Arc<Demonstrations>,
         scenes: Arc<SceneLibrary>,
         factory: Arc<dyn RobotFactory>,
         sinks: RecordingSinks,
@@ -65,6 +77,7 @@ impl Sessions {
         let sessions = Self {
             store: store.clone(),
             learners,
+            demonstrations,
             scenes,
             factory,
             hosted: RwLock::new(BTreeMap::new()),
@@ -89,13 +102,16 @@ impl Sessions {
         let settings: SessionSettings = serde_json::from_str(&record.settings)
             .map_err(|e| SessionError::Setup(format!("stored settings are corrupt: {e}")))?;
         let scene = self.scene(&record.scene)?;
-        let skill = load_scene_skill(&scene).map_err(|e| SessionError::Setup(e.to_string()))?;
+        let skill = self
+            .skill(&scene, &settings)
+            .map_err(|e| SessionError::Setup(e.to_string()))?;
         let robot = self
             .factory
             .build(backend, &scene, trial_seed(record.seed, 1))
             .map_err(|e| SessionError::Setup(e.to_string()))?;
         let parts = SessionParts {
             recording: self.recording(&record, &scene, robot.as_ref()),
+            oracle: self.oracle(&record.scene),
             committed: self.store.trial_count(&record.id)?,
             runs: stored_runs(&self.store, &record.id)?,
             record,
@@ -133,6 +149,28 @@ impl Sessions {
         .ok()
     }
 
+    /// The skill a session with `settings` reaches with: the uploaded demonstration's when it
+    /// names one, else the one learned from the scene's motion demonstration.
+    fn skill(&self, scene: &Scene, settings: &SessionSettings) -> Result<GraspSkill, SessionError> {
+        match &settings.demonstration {
+            Some(id) => {
+                let id = DemonstrationId::parse(id)
+                    .map_err(|e| SessionError::Invalid(format!("demonstration: {e}")))?;
+                let view = self
+                    .demonstrations
+                    .view(&id)
+                    .map_err(|e| SessionError::Invalid(format!("demonstration: {e}")))?;
+                Ok(view.skill.as_ref().clone())
+            }
+            None => load_scene_skill(scene).map_err(|e| SessionError::Invalid(e.to_string())),
+        }
+    }
+
+    /// The measured oracle of scene `name`, when the library knows one.
+    fn oracle(&self, name: &str) -> Option<crate::scene::Oracle> {
+        self.scenes.oracle(&SceneName::new(name).ok()?)
+    }
+
     fn scene(&self, name: &str) -> Result<Scene, SessionError> {
         let parsed =
             SceneName::new(name).map_err(|e| SessionError::Invalid(format!("scene: {e}")))?;
@@ -155,8 +193,12 @@ impl Sessions {
             )));
         }
         let scene = self.scene(&spec.scene)?;
-        let skill = load_scene_skill(&scene)
-            .map_err(|e| SessionError::Invalid(format!("scene {}: {e}", spec.scene)))?;
+        let skill = self.skill(&scene, &spec.settings).map_err(|e| match e {
+            SessionError::Invalid(m) if spec.settings.demonstration.is_none() => {
+                SessionError::Invalid(format!("scene {}: {m}", spec.scene))
+            }
+            other => other,
+        })?;
         let robot = self
             .factory
             .build(spec.backend, &scene, trial_seed(spec.seed, 1))
@@ -206,6 +248,7 @@ impl Sessions {
         let session = Arc::new(GraspSession::new(
             SessionParts {
                 recording,
+                oracle: self.oracle(&record.scene),
                 record,
                 backend: spec.backend,
                 settings: spec.settings,

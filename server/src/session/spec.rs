@@ -46,6 +46,11 @@ pub struct SessionSettings {
     pub learner: LearnerOptions,
     /// Whether the scene's demonstrated grasps became the learner's prior data.
     pub use_demonstrations: bool,
+    /// The uploaded demonstration (`POST /api/demonstrations`) whose skill the session reaches
+    /// with; none: the scene's own motion demonstration. Absent in sessions stored before the
+    /// option existed, which reach with the scene's.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub demonstration: Option<String>,
 }
 
 /// A new session: a scene, a backend, a seed and the learner's settings.

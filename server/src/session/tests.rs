@@ -5,7 +5,7 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use super::*;
-use crate::lab::Learners;
+use crate::lab::{Demonstrations, Learners};
 use crate::robot::{DummyRobot, Robot, RobotError};
 use crate::scene::{Scene, SceneLibrary};
 use crate::store::Store;
@@ -31,6 +31,7 @@ fn lab(store: &Arc<Store>) -> (Arc<Learners>, Sessions) {
     let sessions = Sessions::load(
         store.clone(),
         learners.clone(),
+        Arc::new(Demonstrations::load(store.clone()).unwrap()),
         Arc::new(SceneLibrary::shipped()),
         Arc::new(DummyFactory),
     )
@@ -46,6 +47,7 @@ fn spec(scene: &str) -> SessionSpec {
         settings: SessionSettings {
             learner: LearnerOptions::default(),
             use_demonstrations: true,
+            demonstration: None,
         },
     }
 }
@@ -212,4 +214,81 @@ fn refused_sessions_leave_nothing_behind() {
     assert!(sessions.is_empty());
     assert!(learners.is_empty());
     assert!(store.sessions().unwrap().is_empty());
+}
+
+#[test]
+fn a_session_reaches_with_its_uploaded_demonstration_after_a_reload_too() {
+    use crate::motion::formats;
+    use crate::motion::generator::{ReachToGraspShape, reach_to_grasp};
+    let store = Arc::new(Store::in_memory().unwrap());
+    // A slower reach than the scene's, so that its skill differs from the scene's.
+    let slow = ReachToGraspShape {
+        movement: 1.6,
+        ..ReachToGraspShape::default()
+    };
+    let csv = formats::to_csv(&reach_to_grasp(&slow), "a slower reach");
+    let (demo, uploaded) = Demonstrations::load(store.clone())
+        .unwrap()
+        .upload("slow.csv", csv.into_bytes())
+        .unwrap();
+    let id = {
+        let (_, sessions) = lab(&store);
+        let plain = sessions.create(spec("wooden-box")).unwrap();
+        let mut with_demo = spec("wooden-box");
+        with_demo.settings.demonstration = Some(demo.to_string());
+        let session = sessions.create(with_demo).unwrap();
+        assert_eq!(*session.skill(), *uploaded.skill);
+        assert_ne!(*plain.skill(), *uploaded.skill);
+        assert_eq!(
+            session.view().settings.demonstration.as_deref(),
+            Some(demo.as_str())
+        );
+        session.run_one().unwrap();
+        session.id().clone()
+    };
+    let (_, sessions) = lab(&store);
+    let session = sessions.get(&id).unwrap();
+    assert_eq!(*session.skill(), *uploaded.skill);
+    assert_eq!(session.view().trials, 1);
+}
+
+#[test]
+fn a_session_naming_an_unknown_demonstration_is_refused_and_leaves_nothing() {
+    let store = Arc::new(Store::in_memory().unwrap());
+    let (learners, sessions) = lab(&store);
+    for id in ["no-such-demo", "not an id!"] {
+        let mut bad = spec("wooden-box");
+        bad.settings.demonstration = Some(id.into());
+        let Err(err) = sessions.create(bad) else {
+            panic!("a session naming demonstration {id:?} was created");
+        };
+        assert!(
+            matches!(&err, SessionError::Invalid(m) if m.starts_with("demonstration: ")),
+            "{err}"
+        );
+    }
+    assert!(sessions.is_empty());
+    assert!(learners.is_empty());
+    assert!(store.sessions().unwrap().is_empty());
+}
+
+#[test]
+fn a_shipped_scene_shows_its_measured_oracle_and_an_uploaded_one_none() {
+    let store = Arc::new(Store::in_memory().unwrap());
+    let learners = Arc::new(Learners::load(store.clone()).unwrap());
+    let oracles = SceneLibrary::shipped_oracle_dir();
+    let sessions = Sessions::load(
+        store.clone(),
+        learners,
+        Arc::new(Demonstrations::load(store.clone()).unwrap()),
+        Arc::new(SceneLibrary::shipped().with_oracle_dir(&oracles)),
+        Arc::new(DummyFactory),
+    )
+    .unwrap();
+    let clutter = sessions.create(spec("wooden-box-clutter")).unwrap();
+    let expected = crate::scene::read_oracle(&oracles, &["wooden-box-clutter", "wooden-box"])
+        .unwrap()
+        .expect("the box's landscape report is shipped");
+    assert_eq!(clutter.view().oracle, Some(expected));
+    assert!(clutter.view().oracle.unwrap().mean > 0.5);
 }

@@ -2,9 +2,10 @@
 // `{error, message}` so pages can show the server's own words.
 import type {
   AskResponse, CloudOut, CreateLearnerRequest, CreateSessionRequest, DemonstrationSummary,
-  EcvdUploadResponse, ErrorBody, GraspUploadOut, LearnerDetail, LearnerSummary, MeritSlice,
+  EcvdUploadResponse, ErrorBody, GraspUploadOut, Health, LearnerDetail, LearnerSummary, MeritSlice,
   RunOut, SceneDetail, SceneListItem, SessionOut, StopAllOut, TrialDetailOut, TrialOut, TrialPage,
 } from "./types";
+import { accessToken, askForToken } from "../access";
 
 export class ApiFailure extends Error {
   constructor(public status: number, public code: string, message: string) {
@@ -12,14 +13,26 @@ export class ApiFailure extends Error {
   }
 }
 
-async function call<T>(method: string, path: string, body?: BodyInit, contentType?: string): Promise<T> {
+async function send(method: string, path: string, body?: BodyInit, contentType?: string): Promise<Response> {
   const headers: Record<string, string> = {};
   if (contentType) headers["content-type"] = contentType;
-  let res: Response;
+  const token = accessToken();
+  if (token) headers["authorization"] = `Bearer ${token}`;
   try {
-    res = await fetch(path, { method, body, headers });
+    return await fetch(path, { method, body, headers });
   } catch (e) {
     throw new ApiFailure(0, "unreachable", `the server cannot be reached (${String(e)})`);
+  }
+}
+
+async function call<T>(method: string, path: string, body?: BodyInit, contentType?: string): Promise<T> {
+  let res = await send(method, path, body, contentType);
+  // A server reachable beyond loopback refuses changes without its token: ask once, retry once.
+  if (res.status === 401) {
+    const reason = await res.clone().json().then((e: Partial<ErrorBody>) => e.message ?? "", () => "");
+    if (await askForToken(reason || "This server needs its access token for changes.")) {
+      res = await send(method, path, body, contentType);
+    }
   }
   if (res.status === 204) return undefined as T;
   const text = await res.text();
@@ -53,6 +66,7 @@ export const api = {
     form.append("file", file, file.name);
     return call<DemonstrationSummary>("POST", "/api/demonstrations", form);
   },
+  demonstrations: () => call<DemonstrationSummary[]>("GET", "/api/demonstrations"),
 
   sessions: () => call<SessionOut[]>("GET", "/api/sessions"),
   session: (id: string) => call<SessionOut>("GET", `/api/sessions/${enc(id)}`),
@@ -82,7 +96,7 @@ export const api = {
     call<LearnerSummary>("POST", `/api/learners/${enc(id)}/tell`, json({ x, reward }), JSON_TYPE),
   learnerMerit: (id: string, dims: number[], resolution: number, at?: number[]) =>
     call<MeritSlice>("GET", `/api/learners/${enc(id)}/merit?${meritQuery(dims, resolution, at)}`),
-  health: () => call<unknown>("GET", "/api/health"),
+  health: () => call<Health>("GET", "/api/health"),
 };
 
 function meritQuery(dims: number[], resolution: number, at?: number[]): string {

@@ -25,6 +25,7 @@ export type DemonstrationSummary = Schemas["DemonstrationSummary"];
 export type EcvdUploadResponse = Schemas["EcvdUploadResponse"];
 export type ErrorBody = Schemas["ErrorBody"];
 export type StopAllOut = Schemas["StopAllOut"];
+export type Health = Schemas["Health"];
 
 /** A frame of `GET /api/sessions/{id}/events` (server/src/session/events.rs). The WebSocket's
  * frames are not in the OpenAPI document, so their shape is stated here; only the fields the

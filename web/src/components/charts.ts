@@ -1,5 +1,6 @@
-// The session's live charts (uPlot): reward per trial with its running mean, and the learner's
-// exploitation μ/M at each selection. [data-points] carries the number of trials plotted.
+// The session's live charts (uPlot): reward per trial with its running mean and the scene's
+// oracle when the server knows it, and the learner's exploitation μ/M at each selection.
+// [data-points] carries the number of trials plotted, [data-oracle] the oracle drawn.
 import uPlot from "uplot";
 import "uplot/dist/uPlot.min.css";
 import { h } from "../dom";
@@ -61,12 +62,21 @@ const dots = { show: true, size: 6 };
 const noLine = () => null;
 
 export class RewardChart extends TrialChart {
+  private oracle: number | null = null;
+
   constructor() {
-    super("reward-chart", "Reward per trial, with its running mean");
+    super("reward-chart", "Reward per trial, with its running mean and the scene's oracle");
+  }
+  /** The best re-evaluated mean reward of the scene (`bench landscape`), drawn as a line. */
+  setOracle(oracle: number | null): void {
+    this.oracle = oracle;
+    if (oracle === null) delete this.el.dataset.oracle;
+    else this.el.dataset.oracle = String(oracle);
   }
   protected series(): uPlot.Series[] {
-    // The mean first, so the rewards' dots are drawn on top of it.
+    // The oracle and the mean first, so the rewards' dots are drawn on top of them.
     return [
+      { label: "oracle", stroke: "#64748b", width: 1.5, dash: [6, 4], points: { show: false } },
       { label: "running mean", stroke: "#f97316", width: 2 },
       { label: "reward", stroke: "#2563eb", points: { show: true, size: 8, fill: "#2563eb" }, paths: noLine },
     ];
@@ -77,7 +87,8 @@ export class RewardChart extends TrialChart {
   protected data(trials: TrialOut[]): uPlot.AlignedData {
     let sum = 0;
     const mean = trials.map((t, i) => (sum += t.reward) / (i + 1));
-    return [trials.map((t) => t.n), mean, trials.map((t) => t.reward)];
+    const oracle = trials.map(() => this.oracle);
+    return [trials.map((t) => t.n), oracle, mean, trials.map((t) => t.reward)];
   }
 }
 

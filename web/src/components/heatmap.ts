@@ -1,6 +1,7 @@
 // The merit landscape on a 2-D slice as a heatmap: a canvas image of the server's grid
 // (`/merit`), with the tried grasps drawn on it and the next grasp marked. The page supplies the
-// slice; this only draws. [data-trials] says how many trials the drawn landscape reflects.
+// slice; this only draws. [data-trials] says how many trials the drawn landscape reflects,
+// [data-dims] which two grasp parameters it spans.
 import { h } from "../dom";
 import { viridis } from "./colormap";
 import type { MeritSlice } from "../api/types";
@@ -123,6 +124,7 @@ export class Heatmap {
       h("span", {}, "○ trial, □ prior grasp (white = reward 1, red = 0), ✕ next grasp."),
     );
     this.el.dataset.trials = String(trials);
+    this.el.dataset.dims = `${dx},${dy}`;
     this.el.setAttribute("aria-label",
       `${names[quantity]} over ${this.dimNames[dx]} and ${this.dimNames[dy]}, from ${lo.toFixed(3)} to ${hi.toFixed(3)}, after ${trials} trials`);
   }

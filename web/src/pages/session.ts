@@ -179,7 +179,14 @@ export function sessionPage(root: HTMLElement, id: string): Page {
   const showSession = (s: SessionOut) => {
     session = s;
     facts.textContent = `Scene ${s.scene} · seed ${s.seed} · backend ${s.backend} · ${s.trials} trials · ` +
-      `demonstrated grasps ${s.use_demonstrations ? "on" : "off"} · learner ${s.learner_id.slice(0, 8)}`;
+      `demonstrated grasps ${s.use_demonstrations ? "on" : "off"} · ` +
+      `reach skill ${s.demonstration ? `from demonstration ${s.demonstration.slice(0, 8)}` : "from the scene's demonstration"} · ` +
+      `oracle ${s.oracle ? `${fmt(s.oracle.mean)} ± ${fmt(s.oracle.std)}` : "not measured"} · learner ${s.learner_id.slice(0, 8)}`;
+    const oracle = s.oracle?.mean ?? null;
+    if (oracle !== (reward.el.dataset.oracle === undefined ? null : Number(reward.el.dataset.oracle))) {
+      reward.setOracle(oracle);
+      if (trials.length) reward.update(trials);
+    }
     const run = s.runs.find((r) => r.id === s.active_run);
     showProgress(run ? { completed: run.completed, requested: run.requested, state: run.state } : null);
     stop.disabled = !run;

@@ -89,6 +89,8 @@ function newSessionForm(): HTMLElement {
   const sigma = h("input", { type: "number", min: 0, step: "any", placeholder: "0.75", "data-testid": "new-session-sigma-a" });
   const noise = h("input", { type: "number", min: 0, step: "any", placeholder: "0.1", "data-testid": "new-session-noise" });
   const widths = h("input", { type: "text", value: "fit", "data-testid": "new-session-widths", spellcheck: "false" });
+  const skill = h("select", { "data-testid": "new-session-demonstration" },
+    h("option", { value: "" }, "The scene's own demonstration"));
   const motion = h("input", { type: "file", accept: ".csv,.json,.c3d", "data-testid": "new-session-motion" });
   const submit = h("button", { type: "submit", "data-testid": "new-session-submit" }, "Create session");
   const message = h("p", { class: "form-message", role: "status", "aria-live": "polite", "data-testid": "new-session-message" });
@@ -114,6 +116,11 @@ function newSessionForm(): HTMLElement {
     if (first) scene.value = first.name;
     void showPreview();
   }, (e) => fill(preview, h("p", { class: "error" }, `Cannot list the scenes: ${errorText(e)}`)));
+  api.demonstrations().then((demos) => {
+    for (const d of demos) {
+      skill.append(h("option", { value: d.id }, `${d.file_name} (${d.id.slice(0, 8)}, ${d.samples} samples)`));
+    }
+  }, () => { /* The scene's own demonstration stays available. */ });
 
   const form = h("form", { "data-testid": "new-session", class: "panel", "aria-labelledby": "new-session-title" },
     h("h2", { id: "new-session-title" }, "New session"),
@@ -125,8 +132,10 @@ function newSessionForm(): HTMLElement {
       field("σ_a (prior std of the reward)", sigma),
       field("Noise σ_s", noise),
       field("Kernel widths", widths, "\"fit\", or six comma-separated widths x,y,z (m), rx,ry,rz (rad).")),
-    field("Demonstration motion (optional: CSV, JSON or C3D)", motion,
-      "Uploaded and checked by the server (its fit is shown); the session's reaching skill is learned from the scene's demonstration."),
+    h("fieldset", {}, h("legend", {}, "Reach-to-grasp skill"),
+      field("Demonstration motion", skill, "The DMPs the session reaches with are learned from this demonstration."),
+      field("…or upload a new one (CSV, JSON or C3D)", motion,
+        "Checked by the server (its fit is shown) and then used by this session; it is listed under Uploads.")),
     submit, message);
 
   form.addEventListener("submit", async (e) => {
@@ -153,8 +162,13 @@ function newSessionForm(): HTMLElement {
     message.textContent = "Creating…";
     try {
       const file = motion.files?.[0];
+      let demonstration = skill.value || undefined;
       if (file) {
         const demo = await api.uploadDemonstration(file);
+        skill.append(h("option", { value: demo.id }, `${demo.file_name} (${demo.id.slice(0, 8)}, ${demo.samples} samples)`));
+        skill.value = demo.id;
+        motion.value = "";
+        demonstration = demo.id;
         message.textContent = `Motion ${demo.file_name} accepted (position RMSE ${fmt(demo.fit.position_rmse, 4)} m). Creating…`;
       }
       const req: CreateSessionRequest = {
@@ -162,6 +176,7 @@ function newSessionForm(): HTMLElement {
         seed: Number(seed.value || 1),
         use_demonstrations: demos.checked,
         learner: Object.keys(learner).length ? learner : undefined,
+        demonstration,
       };
       const created = await api.createSession(req);
       message.dataset.status = "accepted";
