@@ -1,5 +1,5 @@
 //! Criterion benchmark of the grasp planner: one full grasp (reach, hand turn, three fingers)
-//! among 1000 ECVDs, with detractors and preshaping (target: under 5 ms).
+//! among 1000 ECVDs, with detractors and preshaping (target: under 2 ms).
 // criterion_group! generates an undocumented public function.
 #![allow(missing_docs)]
 
@@ -11,17 +11,21 @@ use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-/// 1000 ECVDs: a box-shaped object around the grasp and clutter in the workspace.
+/// How many of the scene's ECVDs belong to the box-shaped object; the rest are clutter.
+const OBJECT_EDGES: usize = 600;
+
+/// 1000 ECVDs: a box-shaped object around the grasp (the first 600) and clutter in the
+/// workspace (the last 400).
 fn scene(grasp: &Point3<f64>) -> Vec<Ecvd> {
     let mut rng = ChaCha8Rng::seed_from_u64(1);
     (0..1000)
         .map(|k| {
-            let centre = if k < 600 {
+            let centre = if k < OBJECT_EDGES {
                 grasp + Vector3::new(0.08, 0.0, 0.0)
             } else {
                 Point3::new(0.4, -0.1, 0.2)
             };
-            let spread = if k < 600 { 0.05 } else { 0.3 };
+            let spread = if k < OBJECT_EDGES { 0.05 } else { 0.3 };
             let p = centre + Vector3::from_fn(|_, _| rng.random_range(-spread..spread));
             let d =
                 Vector3::from_fn(|_, _| rng.random_range(-1.0..1.0)) + Vector3::new(0.0, 0.0, 1e-3);
@@ -39,18 +43,30 @@ fn bench_plan(c: &mut Criterion) {
         UnitQuaternion::from_euler_angles(0.2, std::f64::consts::FRAC_PI_2, 0.0),
     );
     let ecvds = scene(&Point3::from(grasp.translation.vector));
+    let (target, clutter) = ecvds.split_at(OBJECT_EDGES);
     let request = PlanRequest {
         world_from_hand_start: Isometry3::from_parts(
             shape.start_in_world.coords.into(),
             shape.world_from_hand_start,
         ),
         world_from_hand_grasp: grasp,
-        ecvds_in_world: &ecvds,
+        ecvds_in_world: target,
+        clutter_in_world: clutter,
         finger_start: None,
     };
     let params = PlanParams::default();
+    // The object's edges as the target's, the workspace's as clutter: every field of the planner.
     c.bench_function("plan_full_grasp_1000_ecvds", |b| {
         b.iter(|| plan(&skill, std::hint::black_box(&request), &params, &hand).expect("plans"))
+    });
+    // All 1000 as the target's, the workload measured before the planner knew clutter.
+    let no_clutter = PlanRequest {
+        ecvds_in_world: &ecvds,
+        clutter_in_world: &[],
+        ..request
+    };
+    c.bench_function("plan_full_grasp_1000_ecvds_no_clutter", |b| {
+        b.iter(|| plan(&skill, std::hint::black_box(&no_clutter), &params, &hand).expect("plans"))
     });
 }
 
