@@ -43,15 +43,15 @@ fn bench_plan(c: &mut Criterion) {
         UnitQuaternion::from_euler_angles(0.2, std::f64::consts::FRAC_PI_2, 0.0),
     );
     let ecvds = scene(&Point3::from(grasp.translation.vector));
-    let (target, clutter) = ecvds.split_at(OBJECT_EDGES);
+    let clutter: Vec<bool> = (0..ecvds.len()).map(|k| k >= OBJECT_EDGES).collect();
     let request = PlanRequest {
         world_from_hand_start: Isometry3::from_parts(
             shape.start_in_world.coords.into(),
             shape.world_from_hand_start,
         ),
         world_from_hand_grasp: grasp,
-        ecvds_in_world: target,
-        clutter_in_world: clutter,
+        ecvds_in_world: &ecvds,
+        clutter: &clutter,
         finger_start: None,
     };
     let params = PlanParams::default();
@@ -61,8 +61,7 @@ fn bench_plan(c: &mut Criterion) {
     });
     // All 1000 as the target's, the workload measured before the planner knew clutter.
     let no_clutter = PlanRequest {
-        ecvds_in_world: &ecvds,
-        clutter_in_world: &[],
+        clutter: &[],
         ..request
     };
     c.bench_function("plan_full_grasp_1000_ecvds_no_clutter", |b| {

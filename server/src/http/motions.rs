@@ -169,7 +169,7 @@ pub async fn plan_motion(
             world_from_hand_start: start,
             world_from_hand_grasp: grasp,
             ecvds_in_world: &ecvds,
-            clutter_in_world: &[],
+            clutter: &[],
             finger_start: finger_start.as_deref(),
         };
         plan(&skill, &request, &params, &BarrettHand::default())

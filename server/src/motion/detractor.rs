@@ -6,6 +6,10 @@
 //! `−u_a = v(x) Σ r_i c_i / Σ r_i`. For the hand it is a vector pointing away from the edges; for
 //! a finger it is a scalar in the opening direction (the planner subtracts it from the proximal
 //! angle).
+//!
+//! [`reaching_field`] and [`finger_field`] are the reference sums, written as the paper writes
+//! them; the planner evaluates the same fields with
+//! [`DetractorEdges`](super::detractor_edges::DetractorEdges), whose tests compare the two.
 
 use nalgebra::{Matrix3, Point3, Vector3};
 
@@ -92,8 +96,10 @@ impl DetractorParams {
 }
 
 /// Log-weights below the largest by more than this are dropped (their weight is below e⁻²⁵,
-/// about 1e-11 of the nearest edge's).
-const LOG_WEIGHT_CUTOFF: f64 = 25.0;
+/// about 1e-11 of the nearest edge's). The planner's sums ([`DetractorEdges`]) drop the same.
+///
+/// [`DetractorEdges`]: super::detractor_edges::DetractorEdges
+pub(crate) const LOG_WEIGHT_CUTOFF: f64 = 25.0;
 
 /// Below this strength v(x) a field is not evaluated: its push would be under 1e-4 of full.
 pub const MIN_STRENGTH: f64 = 1e-4;

@@ -33,7 +33,7 @@ pub fn reproduce(skill: &GraspSkill, hand: &dyn HandKinematics) -> Result<Plan, 
         world_from_hand_start: Isometry3::from_parts(Translation3::from(start.coords), q0),
         world_from_hand_grasp: Isometry3::from_parts(Translation3::from(goal.coords), q1),
         ecvds_in_world: &[],
-        clutter_in_world: &[],
+        clutter: &[],
         finger_start: Some(&finger_start),
     };
     let params = PlanParams {

@@ -5,8 +5,10 @@
 use nalgebra::{Isometry3, Matrix3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
 
 use super::amplitude::AmplitudeRule;
+use super::basis::GaussianBasis;
 use super::canonical::CanonicalSystem;
-use super::detractor::{self, DetractorParams, Scratch, Strength};
+use super::detractor::{self, DetractorParams, Strength};
+use super::detractor_edges::{DetractorEdges, EdgeGroup};
 use super::dmp::{Dmp, DmpState};
 use super::error::MotionError;
 use super::hand::HandKinematics;
@@ -23,13 +25,17 @@ pub struct PlanRequest<'a> {
     pub world_from_hand_start: Isometry3<f64>,
     /// The grasp pose from the learner; its palm normal (hand z) is the approach direction.
     pub world_from_hand_grasp: Isometry3<f64>,
-    /// The target's (and the table's) ECVDs in the world frame; may be empty. The fingers open
-    /// around them and the preshape reads its contact planes from them.
+    /// The scene's ECVDs in the world frame, the target's (and the table's) and the clutter's;
+    /// may be empty. The hand keeps clear of all of them; the fingers open around the target's
+    /// and the preshape reads its contact planes from them.
     pub ecvds_in_world: &'a [Ecvd],
-    /// The other objects' ECVDs in the world frame ("ECVDs pertaining to the scene rather than
-    /// the object", Sec. 3.3); may be empty. The whole hand keeps clear of them and the fingers
-    /// close near them.
-    pub clutter_in_world: &'a [Ecvd],
+    /// Per ECVD of `ecvds_in_world`: whether it is clutter ("ECVDs pertaining to the scene
+    /// rather than the object", Sec. 3.3), as [`SceneRepresentation::clutter_flags`] flags them;
+    /// ECVDs past its end are the target's, so `&[]` means no clutter. The fingertips also keep
+    /// clear of clutter and the fingers close near it.
+    ///
+    /// [`SceneRepresentation::clutter_flags`]: crate::perception::SceneRepresentation::clutter_flags
+    pub clutter: &'a [bool],
     /// Finger proximal angles at the start, rad (default: the demonstration's first sample).
     pub finger_start: Option<&'a [f64]>,
 }
@@ -114,6 +120,63 @@ pub fn plan(
     params: &PlanParams,
     hand: &dyn HandKinematics,
 ) -> Result<Plan, MotionError> {
+    let mut edges = DetractorEdges::new(request.ecvds_in_world, request.clutter);
+    plan_with(skill, request, params, hand, &mut edges)
+}
+
+/// The detractor sums a plan reads at each step: [`DetractorEdges`]' own, or in tests the
+/// reference sums of [`detractor`] over the same edges.
+trait FieldSums {
+    /// The plan's edges.
+    fn edges(&self) -> &DetractorEdges;
+    /// `Σ r_i c_hi / Σ r_i` over `group` at `q`, world frame.
+    fn reaching(
+        &mut self,
+        group: EdgeGroup,
+        q: &Point3<f64>,
+        params: &DetractorParams,
+    ) -> Vector3<f64>;
+    /// `Σ r_i c_fi / Σ r_i` over `group` at a fingertip, world frame.
+    fn finger(
+        &mut self,
+        group: EdgeGroup,
+        tip: &Point3<f64>,
+        world_from_finger: &Matrix3<f64>,
+        params: &DetractorParams,
+    ) -> f64;
+}
+
+impl FieldSums for DetractorEdges {
+    fn edges(&self) -> &DetractorEdges {
+        self
+    }
+    fn reaching(
+        &mut self,
+        group: EdgeGroup,
+        q: &Point3<f64>,
+        params: &DetractorParams,
+    ) -> Vector3<f64> {
+        self.reaching_field(group, q, params)
+    }
+    fn finger(
+        &mut self,
+        group: EdgeGroup,
+        tip: &Point3<f64>,
+        world_from_finger: &Matrix3<f64>,
+        params: &DetractorParams,
+    ) -> f64 {
+        self.finger_field(group, tip, world_from_finger, params)
+    }
+}
+
+/// [`plan`] with the detractor sums of `fields`.
+fn plan_with(
+    skill: &GraspSkill,
+    request: &PlanRequest<'_>,
+    params: &PlanParams,
+    hand: &dyn HandKinematics,
+    fields: &mut impl FieldSums,
+) -> Result<Plan, MotionError> {
     check(params)?;
     let dmp_params = *skill.params();
     let basis = skill.basis();
@@ -144,27 +207,14 @@ pub fn plan(
 
     // Fingers: one DMP per finger of the hand, goals from the preshape (Sec. 3.1).
     let fingers = finger_dmps(skill, hand)?;
-    let (training_start, training_goal) = skill.training_finger_angles();
-    let widen = |v: &[f64]| -> Vec<f64> {
-        (0..fingers.len())
-            .map(|f| v.get(f).or(v.first()).copied().unwrap_or(0.0))
-            .collect()
-    };
-    let finger_start = request
-        .finger_start
-        .map(widen)
-        .unwrap_or_else(|| widen(&training_start));
-    let finger_goals = match &params.finger_goals {
-        Some(g) => widen(g),
-        None => preshape_angles(
-            hand,
-            params.spread,
-            &request.world_from_hand_grasp,
-            request.ecvds_in_world,
-            &widen(&training_goal),
-            &params.preshape,
-        ),
-    };
+    let (finger_start, finger_goals) = finger_ends(
+        skill,
+        request,
+        params,
+        hand,
+        fields.edges().ecvds(EdgeGroup::Target),
+        fingers.len(),
+    );
     let finger_amplitude: Vec<f64> = (0..fingers.len())
         .map(|f| fingers[f].amplitude(params.amplitude, finger_start[f], finger_goals[f]))
         .collect();
@@ -173,25 +223,10 @@ pub fn plan(
         .collect();
     let (open, closed) = hand.proximal_limits();
 
-    let reach_strength = Strength::reaching(basis, &clock);
-    let finger_strength = Strength::fingers(basis, &clock);
-    let mut scratch = Scratch::default();
-    let ecvds = request.ecvds_in_world;
-    let clutter = request.clutter_in_world;
-    // The hand's field (Sec. 3.3) is over every edge, the target's and the clutter's.
-    let every_edge: std::borrow::Cow<'_, [Ecvd]> = if clutter.is_empty() {
-        std::borrow::Cow::Borrowed(ecvds)
-    } else {
-        std::borrow::Cow::Owned(ecvds.iter().chain(clutter).copied().collect())
-    };
-    let detract = params.detractors.filter(|_| !every_edge.is_empty());
-    let tip_of = |pose: &Isometry3<f64>, f: usize, angle: f64| {
-        let world_from_finger = pose * hand_from_finger[f];
-        (
-            world_from_finger,
-            world_from_finger * hand.tip_in_finger(angle),
-        )
-    };
+    let mut reactive = params
+        .detractors
+        .filter(|_| !fields.edges().is_empty(EdgeGroup::Every))
+        .map(|d| Reactive::new(d, basis, &clock, fields.edges(), &hand_from_finger));
 
     let goal_rotation = request.world_from_hand_grasp.rotation;
     let mut reach_state = [DmpState::default(); 3];
@@ -235,36 +270,26 @@ pub fn plan(
     let mut pose = pose_of(&reach_state, turn.world_from_hand);
     record(&mut out, 0, pose, &finger_state);
     let mut psi = vec![0.0; basis.len()];
+    let mut finger_push = vec![0.0; fingers.len()];
     for k in 1..=steps {
         // One set of activations per step serves every DMP: they share the clock.
         basis.activations_into(x, &mut psi);
-        // Reach (Eq. 3 plus the detractor of Sec. 3.3, in the task frame).
-        let v_r = if detract.is_some() {
-            reach_strength.at_from(&psi, x)
-        } else {
-            0.0
+        // The detractor fields of Sec. 3.3 at this step's hand pose and fingers.
+        let push_in_task = match &mut reactive {
+            Some(r) => r
+                .pushes(
+                    &mut *fields,
+                    hand,
+                    &pose,
+                    &finger_state,
+                    &psi,
+                    x,
+                    &mut finger_push,
+                )
+                .map_or(Vector3::zeros(), |(push, v_r)| task_from_world * push * v_r),
+            None => Vector3::zeros(),
         };
-        let push_in_task = match &detract {
-            Some(d) if v_r > detractor::MIN_STRENGTH => {
-                let q = Point3::from(pose.translation.vector);
-                let mut push = detractor::reaching_field(&q, &every_edge, d, &mut scratch);
-                // The open fingers reach 12–15 cm beyond the palm: clutter that only they would
-                // touch pushes the hand too, through the same field evaluated at each tip.
-                if !clutter.is_empty() {
-                    let at_tips = DetractorParams {
-                        reach_width: d.tip_width,
-                        ..*d
-                    };
-                    for (f, s) in finger_state.iter().enumerate() {
-                        let (_, tip) = tip_of(&pose, f, s.y);
-                        push += detractor::reaching_field(&tip, clutter, &at_tips, &mut scratch)
-                            * d.tip_gain;
-                    }
-                }
-                task_from_world * push * v_r
-            }
-            _ => Vector3::zeros(),
-        };
+        // Reach (Eq. 3 plus the detractor, in the task frame).
         for i in 0..3 {
             reach_state[i] = reach[i].step_with(
                 &dmp_params,
@@ -282,31 +307,7 @@ pub fn plan(
         // this one.
         let forcing = world_from_task * skill.orientation().forcing_in_task_from(&psi, x);
         turn = OrientationDmp::step(&dmp_params, turn, tau, &goal_rotation, &forcing, params.dt);
-        // Fingers: the detractor opens them (it lowers the proximal angle).
-        let v_f = if detract.is_some() {
-            finger_strength.at_from(&psi, x)
-        } else {
-            0.0
-        };
         for f in 0..fingers.len() {
-            let (world_from_finger, tip) = tip_of(&pose, f, finger_state[f].y);
-            let r: Matrix3<f64> = *world_from_finger.rotation.to_rotation_matrix().matrix();
-            let open_push = match &detract {
-                Some(d) if v_f > detractor::MIN_STRENGTH && !ecvds.is_empty() => {
-                    v_f * detractor::finger_field(&tip, &r, ecvds, d, &mut scratch)
-                }
-                _ => 0.0,
-            };
-            // Near clutter the fingers close instead ("a similar potential function can be
-            // employed to force the hand closed", Sec. 3.3), while the hand passes the clutter:
-            // with the reach's strength, not the fingers' late one.
-            let close_push = match &detract {
-                Some(d) if v_r > detractor::MIN_STRENGTH && !clutter.is_empty() => {
-                    v_r * d.clutter_closing
-                        * detractor::finger_field(&tip, &r, clutter, d, &mut scratch)
-                }
-                _ => 0.0,
-            };
             finger_state[f] = fingers[f].step_with(
                 &dmp_params,
                 &psi,
@@ -315,7 +316,7 @@ pub fn plan(
                 tau,
                 finger_goals[f],
                 finger_amplitude[f],
-                close_push - open_push,
+                finger_push[f],
                 params.dt,
             );
         }
@@ -324,6 +325,148 @@ pub fn plan(
         record(&mut out, k, pose, &finger_state);
     }
     Ok(out)
+}
+
+/// The start and goal angles of every finger, rad: the request's start or the demonstration's,
+/// the parameters' goals or the preshape's from the target's edges `targets_in_world`. A
+/// demonstration or request with fewer angles than fingers lends its first to the rest.
+fn finger_ends(
+    skill: &GraspSkill,
+    request: &PlanRequest<'_>,
+    params: &PlanParams,
+    hand: &dyn HandKinematics,
+    targets_in_world: &[Ecvd],
+    count: usize,
+) -> (Vec<f64>, Vec<f64>) {
+    let (training_start, training_goal) = skill.training_finger_angles();
+    let widen = |v: &[f64]| -> Vec<f64> {
+        (0..count)
+            .map(|f| v.get(f).or(v.first()).copied().unwrap_or(0.0))
+            .collect()
+    };
+    let start = request
+        .finger_start
+        .map(widen)
+        .unwrap_or_else(|| widen(&training_start));
+    let goals = match &params.finger_goals {
+        Some(g) => widen(g),
+        None => preshape_angles(
+            hand,
+            params.spread,
+            &request.world_from_hand_grasp,
+            targets_in_world,
+            &widen(&training_goal),
+            &params.preshape,
+        ),
+    };
+    (start, goals)
+}
+
+/// The reactive part of a plan (Sec. 3.3): gains, strengths, and the fingertips of the step.
+struct Reactive<'a> {
+    params: DetractorParams,
+    /// The hand's field as it acts at the fingertips (σ_d = `tip_width`).
+    at_tips: DetractorParams,
+    reach_strength: Strength,
+    finger_strength: Strength,
+    hand_from_finger: &'a [Isometry3<f64>],
+    has_target: bool,
+    has_clutter: bool,
+    /// Per finger: its tip and its frame's rotation, world frame.
+    tips: Vec<(Point3<f64>, Matrix3<f64>)>,
+}
+
+impl<'a> Reactive<'a> {
+    fn new(
+        params: DetractorParams,
+        basis: &GaussianBasis,
+        clock: &CanonicalSystem,
+        edges: &DetractorEdges,
+        hand_from_finger: &'a [Isometry3<f64>],
+    ) -> Self {
+        Self {
+            params,
+            at_tips: DetractorParams {
+                reach_width: params.tip_width,
+                ..params
+            },
+            reach_strength: Strength::reaching(basis, clock),
+            finger_strength: Strength::fingers(basis, clock),
+            hand_from_finger,
+            has_target: !edges.is_empty(EdgeGroup::Target),
+            has_clutter: !edges.is_empty(EdgeGroup::Clutter),
+            tips: Vec::with_capacity(hand_from_finger.len()),
+        }
+    }
+
+    /// The pushes at hand pose `pose` with fingers `fingers` and phase `x` (activations `psi`):
+    /// each finger's into `finger_push`, strength included (positive closes), and the hand's,
+    /// world frame, without its strength v_r, with v_r; None while the hand's field is off.
+    #[allow(clippy::too_many_arguments)]
+    fn pushes(
+        &mut self,
+        fields: &mut impl FieldSums,
+        hand: &dyn HandKinematics,
+        pose: &Isometry3<f64>,
+        fingers: &[DmpState],
+        psi: &[f64],
+        x: f64,
+        finger_push: &mut [f64],
+    ) -> Option<(Vector3<f64>, f64)> {
+        let v_r = self.reach_strength.at_from(psi, x);
+        let v_f = self.finger_strength.at_from(psi, x);
+        let reaching = v_r > detractor::MIN_STRENGTH;
+        let near_clutter = reaching && self.has_clutter;
+        let opening = v_f > detractor::MIN_STRENGTH && self.has_target;
+        // The fingertips once per step: the hand's push at the tips and the fingers' own fields
+        // read the same tips.
+        self.tips.clear();
+        if near_clutter || opening {
+            for (s, hand_from_finger) in fingers.iter().zip(self.hand_from_finger) {
+                let world_from_finger = pose * hand_from_finger;
+                self.tips.push((
+                    world_from_finger * hand.tip_in_finger(s.y),
+                    *world_from_finger.rotation.to_rotation_matrix().matrix(),
+                ));
+            }
+        }
+        let mut push = Vector3::zeros();
+        if reaching {
+            push = fields.reaching(
+                EdgeGroup::Every,
+                &Point3::from(pose.translation.vector),
+                &self.params,
+            );
+            // The open fingers reach 12–15 cm beyond the palm: clutter that only they would
+            // touch pushes the hand too, through the same field evaluated at each tip.
+            if near_clutter {
+                for (tip, _) in &self.tips {
+                    push += fields.reaching(EdgeGroup::Clutter, tip, &self.at_tips)
+                        * self.params.tip_gain;
+                }
+            }
+        }
+        finger_push.fill(0.0);
+        for ((tip, r), out) in self.tips.iter().zip(finger_push.iter_mut()) {
+            // The detractor opens the fingers (it lowers the proximal angle).
+            let open = if opening {
+                v_f * fields.finger(EdgeGroup::Target, tip, r, &self.params)
+            } else {
+                0.0
+            };
+            // Near clutter the fingers close instead ("a similar potential function can be
+            // employed to force the hand closed", Sec. 3.3), while the hand passes the clutter:
+            // with the reach's strength, not the fingers' late one.
+            let close = if near_clutter {
+                v_r * self.params.clutter_closing
+                    * fields.finger(EdgeGroup::Clutter, tip, r, &self.params)
+            } else {
+                0.0
+            };
+            *out = close - open;
+        }
+        reaching.then_some((push, v_r))
+    }
 }
 
 /// One DMP per finger of the hand: the demonstrated ones, one channel shared by all fingers, or
@@ -428,7 +571,7 @@ mod tests {
             world_from_hand_start: start(),
             world_from_hand_grasp: *grasp,
             ecvds_in_world: &[],
-            clutter_in_world: &[],
+            clutter: &[],
             finger_start: None,
         }
     }
@@ -507,7 +650,7 @@ mod tests {
                 world_from_hand_start: start(),
                 world_from_hand_grasp: grasp,
                 ecvds_in_world: &[],
-                clutter_in_world: &[],
+                clutter: &[],
                 finger_start: None,
             };
             let plan = plan(&skill, &request, &PlanParams::default(), &hand).unwrap();
@@ -603,8 +746,8 @@ mod tests {
             .collect();
         request.ecvds_in_world = &edges;
         let as_target = plan(&skill, &request, &PlanParams::default(), &hand).unwrap();
-        request.ecvds_in_world = &[];
-        request.clutter_in_world = &edges;
+        let all_clutter = vec![true; edges.len()];
+        request.clutter = &all_clutter;
         let as_clutter = plan(&skill, &request, &PlanParams::default(), &hand).unwrap();
         let (near_target, near_clutter) = (
             closest_tip(&as_target, &hand, &edges),
@@ -641,7 +784,7 @@ mod tests {
             world_from_hand_start: start(),
             world_from_hand_grasp: grasp,
             ecvds_in_world: &ecvds,
-            clutter_in_world: &[],
+            clutter: &[],
             finger_start: None,
         };
         let goals = Some(vec![0.5; 3]);
@@ -680,6 +823,223 @@ mod tests {
         assert!(df < 0.01, "finger error {df} rad");
     }
 
+    /// The reference sums of [`detractor`] over a plan's edges: the planner as it summed its
+    /// fields before [`DetractorEdges`] had sums of its own.
+    struct ReferenceSums {
+        edges: DetractorEdges,
+        scratch: detractor::Scratch,
+    }
+
+    impl FieldSums for ReferenceSums {
+        fn edges(&self) -> &DetractorEdges {
+            &self.edges
+        }
+        fn reaching(
+            &mut self,
+            group: EdgeGroup,
+            q: &Point3<f64>,
+            params: &DetractorParams,
+        ) -> Vector3<f64> {
+            detractor::reaching_field(q, self.edges.ecvds(group), params, &mut self.scratch)
+        }
+        fn finger(
+            &mut self,
+            group: EdgeGroup,
+            tip: &Point3<f64>,
+            world_from_finger: &Matrix3<f64>,
+            params: &DetractorParams,
+        ) -> f64 {
+            let edges = self.edges.ecvds(group);
+            detractor::finger_field(tip, world_from_finger, edges, params, &mut self.scratch)
+        }
+    }
+
+    /// The largest differences between two plans of the same length: hand position (m), hand
+    /// orientation (rad), finger angle (rad).
+    fn plan_differences(a: &Plan, b: &Plan) -> (f64, f64, f64) {
+        assert_eq!(a.times, b.times);
+        let mut worst = (0.0f64, 0.0f64, 0.0f64);
+        for k in 0..a.times.len() {
+            let (pa, pb) = (a.world_from_hand[k], b.world_from_hand[k]);
+            worst.0 = worst
+                .0
+                .max((pa.translation.vector - pb.translation.vector).norm());
+            worst.1 = worst.1.max(pa.rotation.angle_to(&pb.rotation));
+            for (fa, fb) in a.finger_angles[k].iter().zip(&b.finger_angles[k]) {
+                worst.2 = worst.2.max((fa - fb).abs());
+            }
+        }
+        worst
+    }
+
+    /// Plans `request` with the planner's sums and with the reference sums and checks that the
+    /// two plans agree within 1e-9 (m, rad) at every sample, with the same finger goals.
+    fn assert_fast_sums_plan_as_the_reference(request: &PlanRequest<'_>) {
+        let skill = skill();
+        let hand = BarrettHand::default();
+        let params = PlanParams::default();
+        let fast = plan(&skill, request, &params, &hand).unwrap();
+        let mut reference = ReferenceSums {
+            edges: DetractorEdges::new(request.ecvds_in_world, request.clutter),
+            scratch: detractor::Scratch::default(),
+        };
+        let exact = plan_with(&skill, request, &params, &hand, &mut reference).unwrap();
+        assert_eq!(fast.finger_goals, exact.finger_goals);
+        let (dp, dq, df) = plan_differences(&fast, &exact);
+        assert!(
+            dp < 1e-9 && dq < 1e-9 && df < 1e-9,
+            "the plans differ by {dp:e} m, {dq:e} rad (hand), {df:e} rad (fingers)"
+        );
+        // The fields did act: without them the plan is another one.
+        let bare = plan(
+            &skill,
+            request,
+            &PlanParams {
+                detractors: None,
+                ..PlanParams::default()
+            },
+            &hand,
+        )
+        .unwrap();
+        let (moved, _, _) = plan_differences(&fast, &bare);
+        assert!(
+            moved > 1e-3,
+            "the detractors moved the hand by {moved} m only"
+        );
+    }
+
+    /// The benchmark's scene (`benches/motion.rs`): 600 edges of a box around the grasp, then 400
+    /// of clutter in the workspace, and its grasp.
+    fn bench_scene() -> (Vec<Ecvd>, Isometry3<f64>) {
+        use rand::{Rng, SeedableRng};
+        let grasp = pose(
+            [0.5, 0.1, 0.2],
+            UnitQuaternion::from_euler_angles(0.2, std::f64::consts::FRAC_PI_2, 0.0),
+        );
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+        let ecvds = (0..1000)
+            .map(|k| {
+                let (centre, spread) = if k < 600 {
+                    (Point3::new(0.58, 0.1, 0.2), 0.05)
+                } else {
+                    (Point3::new(0.4, -0.1, 0.2), 0.3)
+                };
+                let p = centre + Vector3::from_fn(|_, _| rng.random_range(-spread..spread));
+                let d = Vector3::from_fn(|_, _| rng.random_range(-1.0..1.0))
+                    + Vector3::new(0.0, 0.0, 1e-3);
+                Ecvd::new(p, d).unwrap()
+            })
+            .collect();
+        (ecvds, grasp)
+    }
+
+    #[test]
+    fn fast_detractor_sums_plan_as_the_reference_sums_in_the_benchmark_scene() {
+        let (ecvds, grasp) = bench_scene();
+        let clutter: Vec<bool> = (0..ecvds.len()).map(|k| k >= 600).collect();
+        let mut request = bare_request(&grasp);
+        request.ecvds_in_world = &ecvds;
+        request.clutter = &clutter;
+        assert_fast_sums_plan_as_the_reference(&request);
+        request.clutter = &[];
+        assert_fast_sums_plan_as_the_reference(&request);
+    }
+
+    #[test]
+    fn fast_detractor_sums_plan_as_the_reference_sums_in_the_shipped_paddle_clutter_scene() {
+        use crate::perception::{ClutterParams, Observation, SceneRepresentation, object_model};
+        use crate::scene::{SceneLibrary, SceneName};
+        let scene = SceneLibrary::shipped()
+            .load(&SceneName::new("paddle-clutter").unwrap())
+            .unwrap()
+            .scene;
+        let instance = scene.instance(1);
+        let observed = Observation::all_cameras(&scene, &instance, 1).cloud_in_world();
+        let model = object_model(scene.target(), scene.ecvd());
+        let representation =
+            SceneRepresentation::new(observed, &model, instance.world_from_target());
+        let ecvds: Vec<Ecvd> = representation.all().map(|(e, _)| *e).collect();
+        let clutter = representation.clutter_flags(&ClutterParams::default());
+        assert!(
+            clutter.iter().filter(|c| **c).count() > 100,
+            "clutter is seen"
+        );
+        // The best of the scene's demonstrated grasps (scenes/grasps/paddle.csv).
+        let object_from_hand = scene
+            .grasp_space()
+            .object_from_hand(&[-0.1510, -0.0325, 0.0512, -0.0447, -0.2173, -0.2620]);
+        let grasp = instance.world_from_target() * object_from_hand;
+        let mut request = bare_request(&grasp);
+        request.ecvds_in_world = &ecvds;
+        request.clutter = &clutter;
+        assert_fast_sums_plan_as_the_reference(&request);
+    }
+
+    #[test]
+    #[ignore = "measurement: run with --ignored --nocapture"]
+    fn measure_edges_inside_the_cut_off() {
+        let (ecvds, grasp) = bench_scene();
+        let clutter: Vec<bool> = (0..ecvds.len()).map(|k| k >= 600).collect();
+        let mut request = bare_request(&grasp);
+        request.ecvds_in_world = &ecvds;
+        request.clutter = &clutter;
+        let skill = skill();
+        let hand = BarrettHand::default();
+        let p = plan(&skill, &request, &PlanParams::default(), &hand).unwrap();
+        let edges = DetractorEdges::new(&ecvds, &clutter);
+        let d = DetractorParams::default();
+        for cut in [25.0, 21.0, 13.8, 7.0] {
+            let mut counts = [(0usize, 0usize); 4];
+            for (pose, angles) in p.world_from_hand.iter().zip(&p.finger_angles) {
+                let q = Point3::from(pose.translation.vector);
+                let lw: Vec<f64> = edges
+                    .ecvds(EdgeGroup::Every)
+                    .iter()
+                    .map(|e| -d.reach_weight_scale * (e.position() - q).norm_squared())
+                    .collect();
+                let max = lw.iter().cloned().fold(f64::MIN, f64::max);
+                counts[0].0 += lw.iter().filter(|l| **l >= max - cut).count();
+                counts[0].1 += lw.len();
+                for (f, a) in angles.iter().enumerate() {
+                    let wf = pose * hand.hand_from_finger(f, 0.0);
+                    let tip = wf * hand.tip_in_finger(*a);
+                    let r = *wf.rotation.to_rotation_matrix().matrix();
+                    let hw = r
+                        * Matrix3::from_diagonal(&Vector3::from(d.finger_weight_scales))
+                        * r.transpose();
+                    for (slot, group, fing) in [
+                        (1, EdgeGroup::Clutter, false),
+                        (2, EdgeGroup::Target, true),
+                        (3, EdgeGroup::Clutter, true),
+                    ] {
+                        let lw: Vec<f64> = edges
+                            .ecvds(group)
+                            .iter()
+                            .map(|e| {
+                                let v = e.position() - tip;
+                                if fing {
+                                    -v.dot(&(hw * v))
+                                } else {
+                                    -d.reach_weight_scale * v.norm_squared()
+                                }
+                            })
+                            .collect();
+                        let max = lw.iter().cloned().fold(f64::MIN, f64::max);
+                        counts[slot].0 += lw.iter().filter(|l| **l >= max - cut).count();
+                        counts[slot].1 += lw.len();
+                    }
+                }
+            }
+            println!(
+                "cut {cut}: palm/every {:.3}, tip reach/clutter {:.3}, finger/target {:.3}, finger/clutter {:.3}",
+                counts[0].0 as f64 / counts[0].1 as f64,
+                counts[1].0 as f64 / counts[1].1 as f64,
+                counts[2].0 as f64 / counts[2].1 as f64,
+                counts[3].0 as f64 / counts[3].1 as f64
+            );
+        }
+    }
+
     fn config() -> Config {
         Config {
             cases: 24,
@@ -708,7 +1068,7 @@ mod tests {
                 world_from_hand_start: start(),
                 world_from_hand_grasp: grasp,
                 ecvds_in_world: &ecvds,
-                clutter_in_world: &[],
+                clutter: &[],
                 finger_start: None,
             };
             let params = PlanParams {

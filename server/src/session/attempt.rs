@@ -83,18 +83,11 @@ pub fn plan_attempt(
     }
     let world_from_hand_grasp = observation.world_from_object * space.object_from_hand(grasp);
     let hand = BarrettHand::default();
-    let (clutter, target): (Vec<_>, Vec<_>) = observation
-        .ecvds_in_world
-        .iter()
-        .zip(observation.clutter.iter().chain(std::iter::repeat(&false)))
-        .partition(|(_, is_clutter)| **is_clutter);
-    let target: Vec<_> = target.into_iter().map(|(e, _)| *e).collect();
-    let clutter: Vec<_> = clutter.into_iter().map(|(e, _)| *e).collect();
     let request = PlanRequest {
         world_from_hand_start: *world_from_hand_rest,
         world_from_hand_grasp,
-        ecvds_in_world: &target,
-        clutter_in_world: &clutter,
+        ecvds_in_world: &observation.ecvds_in_world,
+        clutter: &observation.clutter,
         finger_start: None,
     };
     let reactive =
