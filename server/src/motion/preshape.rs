@@ -154,13 +154,15 @@ pub fn clear_angle(
 ) -> f64 {
     let reach = hand.finger_half_thickness() + params.clearance;
     let slab = hand.finger_half_width() + params.clearance;
-    // Only edges in front of the palm and within the finger's width can meet it.
-    let edges: Vec<(f64, f64)> = ecvds_in_finger
+    // Only edges in front of the palm and within the finger's width can meet it; sorted by y so
+    // that each point of the finger finds the edges level with it by bisection.
+    let mut edges: Vec<(f64, f64)> = ecvds_in_finger
         .iter()
         .map(|e| e.position())
         .filter(|v| v.x >= 0.0 && v.z.abs() <= slab)
         .map(|v| (v.x, v.y))
         .collect();
+    edges.sort_by(|a, b| a.1.total_cmp(&b.1));
     let (open, closed) = hand.proximal_limits();
     let blocked = |theta: f64| finger_meets_an_edge(hand, theta, &edges, reach);
     if blocked(open) {
@@ -186,15 +188,29 @@ pub fn clear_angle(
 
 /// Whether the finger at proximal angle `theta` lies within `reach` of the path of an edge at
 /// finger-frame `(x, y)` moving towards the palm (decreasing x) from far in front of it: a point
-/// of the finger at most `reach` from the half-line `{(x + d, y) : d ≥ 0}`.
+/// of the finger at most `reach` from the half-line `{(x + d, y) : d ≥ 0}`. `edges_by_y` is
+/// sorted by y.
 fn finger_meets_an_edge(
     hand: &dyn HandKinematics,
     theta: f64,
-    edges: &[(f64, f64)],
+    edges_by_y: &[(f64, f64)],
     reach: f64,
 ) -> bool {
+    finger_points(hand, theta).iter().any(|p| {
+        // A point meets only edges level with it within `reach`: `across² < reach²` needs
+        // |across| < reach, rounding included (it is monotone). Those edges are one run of the
+        // sorted list, so the answer is the one the whole list gives.
+        let from = edges_by_y.partition_point(|&(_, y)| p.y - y >= reach);
+        let to = edges_by_y.partition_point(|&(_, y)| p.y - y > -reach);
+        edges_by_y[from..to.max(from)]
+            .iter()
+            .any(|&(x, y)| point_meets_edge(p, x, y, reach))
+    })
+}
+
+/// Points along every link of the finger at proximal angle `theta`, a few millimetres apart.
+fn finger_points(hand: &dyn HandKinematics, theta: f64) -> Vec<nalgebra::Point3<f64>> {
     let joints = hand.finger_polyline(theta);
-    // Points along every link, a few millimetres apart.
     let mut points = Vec::new();
     for pair in joints.windows(2) {
         let (a, b) = (pair[0], pair[1]);
@@ -203,13 +219,14 @@ fn finger_meets_an_edge(
             points.push(a + (b - a) * (k as f64 / n as f64));
         }
     }
-    edges.iter().any(|&(x, y)| {
-        points.iter().any(|p| {
-            let along = (x - p.x).max(0.0);
-            let across = p.y - y;
-            along * along + across * across < reach * reach
-        })
-    })
+    points
+}
+
+/// Whether the finger point `p` lies within `reach` of the path of the edge at `(x, y)`.
+fn point_meets_edge(p: &nalgebra::Point3<f64>, x: f64, y: f64, reach: f64) -> bool {
+    let along = (x - p.x).max(0.0);
+    let across = p.y - y;
+    along * along + across * across < reach * reach
 }
 
 #[cfg(test)]
@@ -226,6 +243,32 @@ mod tests {
                 Ecvd::new(Point3::new(x, y, 0.0), Vector3::new(1.0, 0.0, 0.0)).unwrap()
             })
             .collect()
+    }
+
+    #[test]
+    fn pruning_by_y_finds_every_edge_the_whole_list_finds() {
+        use rand::{Rng, SeedableRng};
+        let hand = BarrettHand::default();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(2);
+        let reach = hand.finger_half_thickness() + PreshapeParams::default().clearance;
+        let (mut met, mut missed) = (0, 0);
+        for _ in 0..300 {
+            let n = rng.random_range(1..60);
+            let mut edges: Vec<(f64, f64)> = (0..n)
+                .map(|_| (rng.random_range(0.0..0.15), rng.random_range(-0.15..0.1)))
+                .collect();
+            edges.sort_by(|a, b| a.1.total_cmp(&b.1));
+            let theta = rng.random_range(0.0..hand.proximal_limits().1);
+            let whole_list = finger_points(&hand, theta)
+                .iter()
+                .any(|p| edges.iter().any(|&(x, y)| point_meets_edge(p, x, y, reach)));
+            assert_eq!(
+                finger_meets_an_edge(&hand, theta, &edges, reach),
+                whole_list
+            );
+            if whole_list { met += 1 } else { missed += 1 }
+        }
+        assert!(met > 30 && missed > 30, "{met} met, {missed} missed");
     }
 
     #[test]
