@@ -88,6 +88,30 @@ fn wait_trials_shown(b: &Browser, n: u64) {
     b.wait_number(HEATMAP, "data-trials", &want, |k| k == n);
 }
 
+/// Waits until run `run` of session `id` is no longer running (`what` names the wait) and
+/// returns it.
+fn wait_run_ended(b: &Browser, s: &Server, id: &str, run: &str, what: &str) -> Value {
+    b.wait_until(what, WAIT, |_| {
+        let (_, r) = s.get(&format!("/api/sessions/{id}/runs/{run}"));
+        if r["state"] == "running" {
+            Err(r.to_string())
+        } else {
+            Ok(r)
+        }
+    })
+}
+
+/// Waits until the run's progress bar is hidden (`what` names the wait).
+fn wait_progress_gone(b: &Browser, what: &str) {
+    b.wait_until(what, WAIT, |b| {
+        if b.is_displayed(PROGRESS) {
+            Err("still shown".into())
+        } else {
+            Ok(())
+        }
+    });
+}
+
 #[test]
 fn a_user_creates_a_session_runs_and_inspects_trials_uploads_grasps_and_stops_a_run() {
     let s = Server::start_temp();
@@ -255,24 +279,11 @@ fn a_user_creates_a_session_runs_and_inspects_trials_uploads_grasps_and_stops_a_
     b.screenshot("07-run-running");
     wait_enabled(&b, STOP_RUN);
     b.click(STOP_RUN);
-    let stopped = b.wait_until("the run to stop", WAIT, |_| {
-        let (_, r) = s.get(&format!("/api/sessions/{id}/runs/{run}"));
-        if r["state"] == "running" {
-            Err(r.to_string())
-        } else {
-            Ok(r)
-        }
-    });
+    let stopped = wait_run_ended(&b, &s, &id, &run, "the run to stop");
     assert_eq!(stopped["state"], "stopped", "{stopped}");
     let done = stopped["completed"].as_u64().unwrap();
     assert!((1..500).contains(&done), "{stopped}");
-    b.wait_until("the progress bar to go", WAIT, |b| {
-        if b.is_displayed(PROGRESS) {
-            Err("still shown".into())
-        } else {
-            Ok(())
-        }
-    });
+    wait_progress_gone(&b, "the progress bar to go");
     let total = rest_trials(&s, &id).len() as u64;
     assert_eq!(total, 3 + done);
     wait_trials_shown(&b, total);
@@ -292,27 +303,10 @@ fn a_user_creates_a_session_runs_and_inspects_trials_uploads_grasps_and_stops_a_
     });
     wait_enabled(&b, ESTOP);
     b.click(ESTOP);
-    let stopped = b.wait_until("the emergency stop to stop the run", WAIT, |_| {
-        let (_, r) = s.get(&format!("/api/sessions/{id}/runs/{run}"));
-        if r["state"] == "running" {
-            Err(r.to_string())
-        } else {
-            Ok(r)
-        }
-    });
+    let stopped = wait_run_ended(&b, &s, &id, &run, "the emergency stop to stop the run");
     assert_eq!(stopped["state"], "stopped", "{stopped}");
     assert!(stopped["completed"].as_u64().unwrap() < 500, "{stopped}");
-    b.wait_until(
-        "the progress bar to go after the emergency stop",
-        WAIT,
-        |b| {
-            if b.is_displayed(PROGRESS) {
-                Err("still shown".into())
-            } else {
-                Ok(())
-            }
-        },
-    );
+    wait_progress_gone(&b, "the progress bar to go after the emergency stop");
     let total = rest_trials(&s, &id).len() as u64;
     wait_trials_shown(&b, total);
 
@@ -394,13 +388,7 @@ fn after_a_kill_9_and_restart_of_the_server_the_page_reconnects_and_shows_the_tr
     let kept = rest_trials(&s, &id).len() as u64;
     assert!(kept >= 2, "{kept}");
     wait_trials_shown(&b, kept);
-    b.wait_until("the interrupted run's progress bar to go", WAIT, |b| {
-        if b.is_displayed(PROGRESS) {
-            Err("still shown".into())
-        } else {
-            Ok(())
-        }
-    });
+    wait_progress_gone(&b, "the interrupted run's progress bar to go");
     assert_eq!(
         table_trials(&b),
         (1..=kept).collect::<Vec<_>>(),
