@@ -66,7 +66,12 @@ fn tell(c: &mut Criterion) {
         group.bench_with_input(BenchmarkId::new("d6", n), &learner, |b, l| {
             b.iter_batched(
                 || l.clone(),
-                |mut l| l.tell(&[0.5; 6], 0.5).unwrap(),
+                // The learner is returned so that criterion drops it outside the timing: freeing
+                // the clone's matrices is not part of a tell.
+                |mut l| {
+                    l.tell(&[0.5; 6], 0.5).unwrap();
+                    l
+                },
                 criterion::BatchSize::LargeInput,
             )
         });

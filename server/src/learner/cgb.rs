@@ -407,12 +407,16 @@ mod tests {
         // The leader climbed on: more steps than the single one each start had.
         assert!(s.stats.steps > 2 && s.merit >= raw[0].merit, "{s:?}");
         assert!(!s.converged || s.candidates[0].converged, "{s:?}");
-        // With the default budget the same data converge.
+        // With the default budget the same data converge: the leader is a confirmed maximum,
+        // and `converged` is the paper's criterion over the maxima found (the lone sample at
+        // 0.5 has a maximum of the merit on either side; the search may find both).
         let mut p = p;
         p.search = crate::learner::SearchParams::default();
         let l = Learner::with_observations(b, p, l.observations().to_vec()).unwrap();
         let s = l.ask();
-        assert!(s.candidates[0].converged && s.converged, "{s:?}");
+        assert!(s.candidates.iter().all(|m| m.converged), "{s:?}");
+        let criterion = s.candidates[1..].iter().all(|m| s.mean > m.merit);
+        assert_eq!(s.converged, criterion, "{s:?}");
     }
 
     #[test]

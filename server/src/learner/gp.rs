@@ -9,11 +9,16 @@
 //! O(N²): a new row r of `L⁻¹` adds `r rᵀ` to A. The explicit A lets the mode search evaluate
 //! many points at once as one matrix product.
 
-use nalgebra::{DMatrix, DVector};
+use super::exp;
+use super::square::Square;
+use nalgebra::{DMatrix, DMatrixView, DVector};
 use rayon::prelude::*;
 
 /// Number of probe points handled by one parallel task.
 const PROBE_CHUNK: usize = 64;
+/// Rows of L⁻¹ multiplied at once by [`Gp::predict_scaled`]: smaller blocks skip more of the
+/// upper triangle's zeros, larger ones keep the products efficient.
+const PREDICT_BLOCK: usize = 64;
 /// Largest number of jitter increases tried before the model gives up on exactness.
 const MAX_JITTER_TRIES: usize = 12;
 
@@ -48,11 +53,14 @@ pub struct Gp {
     jitter: f64,
     /// Observed inputs in scaled coordinates, one column per observation.
     z: DMatrix<f64>,
+    /// The same inputs by coordinate: `coords[i][j]` is coordinate i of input j, so that the
+    /// distances of a point to every input are computed over contiguous rows.
+    coords: Vec<Vec<f64>>,
     /// Observed rewards.
     t: DVector<f64>,
-    chol: DMatrix<f64>,
-    chol_inv: DMatrix<f64>,
-    precision: DMatrix<f64>,
+    chol: Square,
+    chol_inv: Square,
+    precision: Square,
     alpha: DVector<f64>,
 }
 
@@ -67,10 +75,11 @@ impl Gp {
             noise_var: noise_std * noise_std,
             jitter: 0.0,
             z: DMatrix::zeros(d, 0),
+            coords: vec![Vec::new(); d],
             t: DVector::zeros(0),
-            chol: DMatrix::zeros(0, 0),
-            chol_inv: DMatrix::zeros(0, 0),
-            precision: DMatrix::zeros(0, 0),
+            chol: Square::empty(),
+            chol_inv: Square::empty(),
+            precision: Square::empty(),
             alpha: DVector::zeros(0),
         }
     }
@@ -90,6 +99,9 @@ impl Gp {
         }
         if !cols.is_empty() {
             gp.z = DMatrix::from_columns(&cols);
+            for (i, c) in gp.coords.iter_mut().enumerate() {
+                c.extend(cols.iter().map(|z| z[i]));
+            }
             gp.t = DVector::from_vec(ts);
             gp.refactor();
         }
@@ -148,12 +160,12 @@ impl Gp {
 
     /// Diagonal of the Cholesky factor of `K + σ_s² I` (for the log determinant).
     pub fn chol_diagonal(&self) -> DVector<f64> {
-        self.chol.diagonal()
+        self.chol.view().diagonal()
     }
 
     /// The precision matrix `(K + σ_s² I)⁻¹`.
-    pub fn precision(&self) -> &DMatrix<f64> {
-        &self.precision
+    pub fn precision(&self) -> DMatrixView<'_, f64> {
+        self.precision.view()
     }
 
     /// Scaled coordinates `z_i = x_i / width_i` of an input.
@@ -173,7 +185,7 @@ impl Gp {
             .zip(self.z.column(j).iter())
             .map(|(a, b)| (a - b) * (a - b))
             .sum();
-        self.signal_var * (-0.5 * sq).exp()
+        self.signal_var * exp::exp_nonpositive(-0.5 * sq)
     }
 
     /// Adds one observation in O(N²), extending the Cholesky factor by one row. Falls back to a
@@ -188,11 +200,15 @@ impl Gp {
         z = z.insert_column(n, 0.0);
         z.set_column(n, &z_new);
         self.z = z;
+        for (c, v) in self.coords.iter_mut().zip(z_new.iter()) {
+            c.push(*v);
+        }
         let t = std::mem::replace(&mut self.t, DVector::zeros(0));
         self.t = t.insert_row(n, reward);
 
         let l = self
             .chol
+            .view()
             .solve_lower_triangular(&b)
             .unwrap_or_else(|| DVector::from_element(n, f64::NAN));
         let pivot_sq = c - l.norm_squared();
@@ -204,28 +220,20 @@ impl Gp {
         }
         let pivot = pivot_sq.sqrt();
 
-        let chol = std::mem::replace(&mut self.chol, DMatrix::zeros(0, 0));
-        let mut chol = chol.resize(n + 1, n + 1, 0.0);
+        let mut chol = self.chol.grow();
         for j in 0..n {
             chol[(n, j)] = l[j];
         }
         chol[(n, n)] = pivot;
-        self.chol = chol;
 
         // New row of L⁻¹: [−lᵀ L⁻¹ / pivot, 1 / pivot].
         let mut r = DVector::zeros(n + 1);
-        let head = self.chol_inv.tr_mul(&l) / -pivot;
+        let head = self.chol_inv.view().tr_mul(&l) / -pivot;
         r.rows_mut(0, n).copy_from(&head);
         r[n] = 1.0 / pivot;
-        let chol_inv = std::mem::replace(&mut self.chol_inv, DMatrix::zeros(0, 0));
-        let mut chol_inv = chol_inv.resize(n + 1, n + 1, 0.0);
-        chol_inv.row_mut(n).copy_from(&r.transpose());
-        self.chol_inv = chol_inv;
+        self.chol_inv.grow().row_mut(n).copy_from(&r.transpose());
 
-        let precision = std::mem::replace(&mut self.precision, DMatrix::zeros(0, 0));
-        let mut precision = precision.resize(n + 1, n + 1, 0.0);
-        precision.ger(1.0, &r, &r, 1.0);
-        self.precision = precision;
+        self.precision.grow().ger(1.0, &r, &r, 1.0);
 
         let alpha = std::mem::replace(&mut self.alpha, DVector::zeros(0));
         let mut alpha = alpha.insert_row(n, 0.0);
@@ -264,10 +272,11 @@ impl Gp {
                     let l_inv = l
                         .solve_lower_triangular(&DMatrix::identity(n, n))
                         .expect("a Cholesky factor with a positive diagonal is invertible");
-                    self.precision = l_inv.tr_mul(&l_inv);
-                    self.alpha = &self.precision * &self.t;
-                    self.chol = l;
-                    self.chol_inv = l_inv;
+                    let precision = l_inv.tr_mul(&l_inv);
+                    self.alpha = &precision * &self.t;
+                    self.precision = Square::from_matrix(precision);
+                    self.chol = Square::from_matrix(l);
+                    self.chol_inv = Square::from_matrix(l_inv);
                     self.jitter = jitter;
                     return;
                 }
@@ -299,59 +308,176 @@ impl Gp {
     /// μ, σ² and their gradients at many scaled points, evaluated in parallel chunks; each chunk
     /// is one matrix product with the precision matrix.
     pub fn probe(&self, zs: &[DVector<f64>]) -> Vec<Probe> {
+        self.probe_with_distances(zs)
+            .into_iter()
+            .map(|(p, _)| p)
+            .collect()
+    }
+
+    /// Like [`Gp::probe`], with each point's squared distances to the stored inputs (in the
+    /// order of [`Gp::scaled_inputs`]'s columns), which the mode search's step bound reads.
+    pub(crate) fn probe_with_distances(&self, zs: &[DVector<f64>]) -> Vec<(Probe, Vec<f64>)> {
+        // A batch of one chunk runs on the calling thread: handing it to the pool costs more
+        // than a small product, and the search's late rounds are mostly that small.
+        if zs.len() <= PROBE_CHUNK {
+            return self.probe_chunk(zs);
+        }
         zs.par_chunks(PROBE_CHUNK)
             .flat_map_iter(|chunk| self.probe_chunk(chunk))
             .collect()
     }
 
-    fn probe_chunk(&self, zs: &[DVector<f64>]) -> Vec<Probe> {
+    /// Squared distances of the chunk's points to the stored inputs, N × B (one column per
+    /// point), summed over the coordinates in order so that every caller sees the same values.
+    fn squared_distances(&self, zs: &[DVector<f64>]) -> DMatrix<f64> {
+        let n = self.len();
+        let mut sq = DMatrix::zeros(n, zs.len());
+        for (s, z) in zs.iter().enumerate() {
+            let col = &mut sq.as_mut_slice()[s * n..(s + 1) * n];
+            for (c, zc) in self.coords.iter().zip(z.iter()) {
+                for (acc, &zj) in col.iter_mut().zip(c) {
+                    let diff = zc - zj;
+                    *acc += diff * diff;
+                }
+            }
+        }
+        sq
+    }
+
+    /// Squared distances of one scaled point to every stored input.
+    pub(crate) fn squared_distances_to(&self, z: &DVector<f64>) -> Vec<f64> {
+        self.squared_distances(std::slice::from_ref(z))
+            .as_slice()
+            .to_vec()
+    }
+
+    /// Kernel values σ_a² exp(−½ ρ²) from squared distances.
+    fn kernel_from_squared(&self, sq: &DMatrix<f64>) -> DMatrix<f64> {
+        let mut k = DMatrix::zeros(sq.nrows(), sq.ncols());
+        exp::kernel_values(sq.as_slice(), self.signal_var, k.as_mut_slice());
+        k
+    }
+
+    fn probe_chunk(&self, zs: &[DVector<f64>]) -> Vec<(Probe, Vec<f64>)> {
         let n = self.len();
         let d = self.dim();
         if n == 0 {
             return zs
                 .iter()
-                .map(|_| Probe {
-                    mean: 0.0,
-                    var: self.signal_var,
-                    grad_mean: DVector::zeros(d),
-                    grad_var: DVector::zeros(d),
+                .map(|_| {
+                    let p = Probe {
+                        mean: 0.0,
+                        var: self.signal_var,
+                        grad_mean: DVector::zeros(d),
+                        grad_var: DVector::zeros(d),
+                    };
+                    (p, Vec::new())
                 })
                 .collect();
         }
+        let b = zs.len();
+        let sq = self.squared_distances(zs);
         // Kernel vectors of the chunk's points, one column per point.
-        let mut kx = DMatrix::zeros(n, zs.len());
-        for (s, z) in zs.iter().enumerate() {
-            for j in 0..n {
-                let mut sq = 0.0;
-                for i in 0..d {
-                    let diff = z[i] - self.z[(i, j)];
-                    sq += diff * diff;
-                }
-                kx[(j, s)] = self.signal_var * (-0.5 * sq).exp();
-            }
-        }
-        let beta = &self.precision * &kx;
-        zs.iter()
-            .enumerate()
-            .map(|(s, z)| {
-                let k = kx.column(s);
-                let b = beta.column(s);
-                let mean = k.dot(&self.alpha);
-                let var = (self.signal_var - k.dot(&b)).max(0.0);
+        let kx = self.kernel_from_squared(&sq);
+        // The one O(N²) part: β = A k for every point, as one matrix product.
+        let beta = &self.precision.view() * &kx;
+        let alpha = self.alpha.as_slice();
+        let (mut wm, mut wv) = (vec![0.0; n], vec![0.0; n]);
+        (0..b)
+            .map(|s| {
+                let z = &zs[s];
+                let k = &kx.as_slice()[s * n..(s + 1) * n];
+                let bt = &beta.as_slice()[s * n..(s + 1) * n];
+                // μ = Σ α_j k_j and kᵀβ = Σ β_j k_j; the same weights give the gradients, since
                 // ∂k_j/∂z = k_j (z_j − z): weight the stored inputs, subtract the point.
-                let wm = k.component_mul(&self.alpha);
-                let wv = k.component_mul(&b);
-                let grad_mean = &self.z * &wm - z * wm.sum();
-                let grad_var = (&self.z * &wv - z * wv.sum()) * -2.0;
-                Probe {
+                for j in 0..n {
+                    wm[j] = alpha[j] * k[j];
+                    wv[j] = bt[j] * k[j];
+                }
+                let mean = sum(&wm);
+                let kb = sum(&wv);
+                let var = (self.signal_var - kb).max(0.0);
+                let grad_mean = DVector::from_fn(d, |i, _| dot(&wm, &self.coords[i]) - z[i] * mean);
+                let grad_var =
+                    DVector::from_fn(d, |i, _| -2.0 * (dot(&wv, &self.coords[i]) - z[i] * kb));
+                let p = Probe {
                     mean,
                     var,
                     grad_mean,
                     grad_var,
-                }
+                };
+                (p, sq.as_slice()[s * n..(s + 1) * n].to_vec())
             })
             .collect()
     }
+
+    /// μ and σ² (no gradients) at many scaled points, for plots: σ² = σ_a² − ‖L⁻¹k‖², where
+    /// only the lower triangle of L⁻¹ is multiplied (in row blocks), a bit over half the work
+    /// of a probe's product with the full precision matrix.
+    pub fn predict_scaled(&self, zs: &[DVector<f64>]) -> Vec<(f64, f64)> {
+        if zs.len() <= PROBE_CHUNK {
+            return self.predict_chunk(zs);
+        }
+        zs.par_chunks(PROBE_CHUNK)
+            .flat_map_iter(|chunk| self.predict_chunk(chunk))
+            .collect()
+    }
+
+    fn predict_chunk(&self, zs: &[DVector<f64>]) -> Vec<(f64, f64)> {
+        let n = self.len();
+        if n == 0 {
+            return zs.iter().map(|_| (0.0, self.signal_var)).collect();
+        }
+        let kx = self.kernel_from_squared(&self.squared_distances(zs));
+        let means = kx.tr_mul(&self.alpha);
+        let mut norms = vec![0.0; zs.len()];
+        // Row block [r0, r1) of L⁻¹ has nonzeros only in columns 0..r1.
+        let blocks = n.div_ceil(PREDICT_BLOCK);
+        for blk in 0..blocks {
+            let r0 = blk * PREDICT_BLOCK;
+            let r1 = (r0 + PREDICT_BLOCK).min(n);
+            let v = self.chol_inv.view().view((r0, 0), (r1 - r0, r1)) * kx.rows(0, r1);
+            for (s, acc) in norms.iter_mut().enumerate() {
+                *acc += v.column(s).norm_squared();
+            }
+        }
+        means
+            .iter()
+            .zip(norms)
+            .map(|(&m, q)| (m, (self.signal_var - q).max(0.0)))
+            .collect()
+    }
+}
+
+/// Σ a_j b_j with four running sums, which the compiler keeps in vector registers.
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    let mut acc = [0.0; 4];
+    let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
+    let tail: f64 = ca
+        .remainder()
+        .iter()
+        .zip(cb.remainder())
+        .map(|(x, y)| x * y)
+        .sum();
+    for (x, y) in ca.zip(cb) {
+        for l in 0..4 {
+            acc[l] += x[l] * y[l];
+        }
+    }
+    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
+}
+
+/// Σ a_j, as [`dot`] sums.
+fn sum(a: &[f64]) -> f64 {
+    let mut acc = [0.0; 4];
+    let c = a.chunks_exact(4);
+    let tail: f64 = c.remainder().iter().sum();
+    for x in c {
+        for l in 0..4 {
+            acc[l] += x[l];
+        }
+    }
+    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
 }
 
 /// Second derivatives of μ and σ² (in scaled coordinates) at one point.
@@ -386,14 +512,15 @@ impl Gp {
         }
         let r = DMatrix::from_fn(n, d, |j, i| self.z[(i, j)] - z[i]);
         let k = DVector::from_fn(n, |j, _| {
-            self.signal_var * (-0.5 * r.row(j).norm_squared()).exp()
+            self.signal_var * exp::exp_nonpositive(-0.5 * r.row(j).norm_squared())
         });
-        let beta = &self.precision * &k;
+        let precision = self.precision.view();
+        let beta = &precision * &k;
         let mut jac = r.clone();
         for j in 0..n {
             jac.row_mut(j).scale_mut(k[j]);
         }
-        let a_jac = &self.precision * &jac;
+        let a_jac = &precision * &jac;
         let jt_a_j = jac.tr_mul(&a_jac);
         // Σ w_j (r_j r_jᵀ − I) = Rᵀ diag(w) R − (Σ w) I for the weights w = α∘k and β∘k.
         let weighted = |w: &DVector<f64>| {

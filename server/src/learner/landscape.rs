@@ -87,14 +87,15 @@ pub fn landscape(
         })
         .collect();
     let kappa = learner.params().search.exploration;
-    let probes = gp.probe(&points);
+    // Values only: the gradients a probe computes would be thrown away.
+    let values = gp.predict_scaled(&points);
     Ok(Landscape {
         dims: dims.to_vec(),
         at: at.to_vec(),
         axes,
-        mean: probes.iter().map(|p| p.mean).collect(),
-        std: probes.iter().map(|p| p.std()).collect(),
-        merit: probes.iter().map(|p| p.mean + kappa * p.std()).collect(),
+        mean: values.iter().map(|v| v.0).collect(),
+        std: values.iter().map(|v| v.1.sqrt()).collect(),
+        merit: values.iter().map(|v| v.0 + kappa * v.1.sqrt()).collect(),
     })
 }
 

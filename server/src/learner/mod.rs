@@ -5,11 +5,13 @@
 mod bounds;
 mod cgb;
 mod error;
+mod exp;
 pub mod gp;
 pub mod hyperparameters;
 mod landscape;
 pub mod mode_search;
 mod params;
+mod square;
 pub mod step_bound;
 
 pub use bounds::Bounds;

@@ -7,7 +7,9 @@
 //! the same direction — the secant (quasi-Newton) step from the change of the gradient over the
 //! last move, or, before there is one, a step stretched by a doubling factor — at most
 //! `max_stretch` times the guaranteed one. It keeps the longer step only when the merit gained
-//! at least what the guaranteed step promises; otherwise it takes the guaranteed step. Every
+//! at least what the guaranteed step promises. A longer step that fails is retried once at the
+//! peak of the quadratic through the point's slope and the failed step's merit (a line-search
+//! backtrack, under the same promise); after that the search takes the guaranteed step. Every
 //! accepted move therefore raises the merit, and a guaranteed step that rounding made worse is
 //! halved rather than taken.
 //!
@@ -23,9 +25,11 @@
 //!
 //! All starts advance together: each round evaluates every active start's proposal in one
 //! batch, which the GP computes as parallel matrix products. Starts that arrive in the same
-//! `join_radius` cell as another start with a higher merit join it: from (nearly) the same
-//! point they would follow (nearly) the same path, so each start still ends at a maximum its
-//! ascent reaches, without the work being done twice.
+//! `join_radius` cell as another start with a higher merit join it, and so do starts that enter
+//! a cell on another ascent's trail that the ascent passed at a merit at least their own: from
+//! (nearly) the same point they would follow (nearly) the same path, so each start still ends
+//! at a maximum its ascent reaches (with a merit at least its own), without the work being done
+//! twice.
 
 use super::bounds::Bounds;
 use super::gp::{Curvature, Gp, Probe};
@@ -73,10 +77,23 @@ pub(crate) struct MeritPoint {
     pub grad: DVector<f64>,
     /// ∂σ²/∂z, for the merit's Hessian where an ascent stops.
     pub grad_var: DVector<f64>,
+    /// Squared distances to the stored inputs, for the step bound (empty when not computed).
+    pub sq_dist: Vec<f64>,
 }
 
 impl MeritPoint {
+    #[cfg(test)]
     fn new(z: DVector<f64>, p: Probe, kappa: f64, std_floor: f64) -> Self {
+        Self::with_distances(z, p, Vec::new(), kappa, std_floor)
+    }
+
+    fn with_distances(
+        z: DVector<f64>,
+        p: Probe,
+        sq_dist: Vec<f64>,
+        kappa: f64,
+        std_floor: f64,
+    ) -> Self {
         let std = p.std();
         // ∂σ = ∂σ² / (2σ); σ stays positive in any model with noise, the floor only guards
         // against division by zero in degenerate input.
@@ -88,6 +105,7 @@ impl MeritPoint {
             merit: p.mean + kappa * std,
             grad,
             grad_var: p.grad_var,
+            sq_dist,
         }
     }
 }
@@ -158,6 +176,11 @@ struct Ascent {
     proposal: Option<Proposal>,
     /// The start this one joined when they met.
     joined: Option<usize>,
+    /// Length of the next long step along the same direction: the peak of the quadratic
+    /// through the last failed long step (at most one retry per point).
+    retry: Option<f64>,
+    /// The long step from this point has been retried.
+    retried: bool,
 }
 
 impl Ascent {
@@ -175,6 +198,8 @@ impl Ascent {
             stationary: false,
             proposal: None,
             joined: None,
+            retry: None,
+            retried: false,
         }
     }
 }
@@ -186,6 +211,9 @@ enum Proposal {
         z: DVector<f64>,
         promised: f64,
         long: bool,
+        /// Length of the step and the merit's slope along it, for the retry of a failed one.
+        length: f64,
+        slope: f64,
     },
     /// Probes around a stationary point.
     Escape { zs: Vec<DVector<f64>> },
@@ -198,6 +226,15 @@ impl Proposal {
             Self::Escape { zs } => zs.clone(),
         }
     }
+}
+
+/// What a step proposal promised, for settling it once its merit is known.
+#[derive(Debug, Clone, Copy)]
+struct StepOutcome {
+    promised: f64,
+    long: bool,
+    length: f64,
+    slope: f64,
 }
 
 /// Shared quantities of one search.
@@ -225,10 +262,12 @@ impl<'a> Context<'a> {
     }
 
     fn probe(&self, zs: Vec<DVector<f64>>) -> Vec<MeritPoint> {
-        let probes = self.gp.probe(&zs);
+        let probes = self.gp.probe_with_distances(&zs);
         zs.into_iter()
             .zip(probes)
-            .map(|(z, p)| MeritPoint::new(z, p, self.params.exploration, self.std_floor))
+            .map(|(z, (p, sq))| {
+                MeritPoint::with_distances(z, p, sq, self.params.exploration, self.std_floor)
+            })
             .collect()
     }
 
@@ -255,17 +294,10 @@ impl<'a> Context<'a> {
         if kappa > 0.0 {
             reach = reach.min(a.at.std / (2.0 * self.signal_std));
         }
-        let z_in = self.gp.scaled_inputs();
-        let rhos: Vec<f64> = z_in
-            .column_iter()
-            .map(|zj| {
-                zj.iter()
-                    .zip(a.at.z.iter())
-                    .map(|(p, q)| (p - q) * (p - q))
-                    .sum::<f64>()
-                    .sqrt()
-            })
-            .collect();
+        if a.at.sq_dist.len() != self.gp.len() {
+            a.at.sq_dist = self.gp.squared_distances_to(&a.at.z);
+        }
+        let rhos: Vec<f64> = a.at.sq_dist.iter().map(|q| q.sqrt()).collect();
         let u_mean = mean_curvature_bound(
             self.gp.signal_var(),
             self.gp.alpha().as_slice(),
@@ -284,7 +316,9 @@ impl<'a> Context<'a> {
         let t_safe = (g_norm / u).min(reach).min(travel);
         // Eq. (2)'s guaranteed gain along the step: ∫ (g − u t) dt.
         let promised = g_norm * t_safe - 0.5 * u * t_safe * t_safe;
-        let t = if a.fallback {
+        let t = if let Some(retry) = a.retry.take() {
+            retry.clamp(t_safe, p.max_stretch * t_safe).min(travel)
+        } else if a.fallback {
             a.shrink * t_safe
         } else {
             // The secant estimate of the curvature along the last move, when it is concave.
@@ -305,7 +339,13 @@ impl<'a> Context<'a> {
         }
         let mut z = &a.at.z + &e * t;
         self.bx.clamp(&mut z);
-        a.proposal = Some(Proposal::Step { z, promised, long });
+        a.proposal = Some(Proposal::Step {
+            z,
+            promised,
+            long,
+            length: t,
+            slope: g_norm,
+        });
     }
 
     /// The second-order test at a stationary point of `a`, given the curvature of μ and σ²
@@ -386,13 +426,13 @@ impl<'a> Context<'a> {
 
     /// Takes or refuses the evaluated step of `a` (Eq. 2's guarantee, or the longer step's
     /// promise) and sets up the next proposal's length.
-    fn settle_step(
-        &self,
-        a: &mut Ascent,
-        candidate: MeritPoint,
-        promised: f64,
-        long: bool,
-    ) -> bool {
+    fn settle_step(&self, a: &mut Ascent, candidate: MeritPoint, step: &StepOutcome) -> bool {
+        let StepOutcome {
+            promised,
+            long,
+            length,
+            slope,
+        } = *step;
         a.iterations += 1;
         let gain = candidate.merit - a.at.merit;
         let accept = if long { gain >= promised } else { gain >= 0.0 };
@@ -404,9 +444,22 @@ impl<'a> Context<'a> {
             }
             a.fallback = false;
             a.shrink = 1.0;
+            a.retried = false;
         } else if long {
             a.stretch = (a.stretch * 0.5).max(2.0);
-            a.fallback = true;
+            // The slope at the point and the merit at the failed length fix a quadratic along
+            // the direction; a step to its peak (at most half the failed length) is tried once
+            // before the guaranteed step, under the same promise. A secant step that overshoots
+            // a narrow ridge otherwise falls back to the guaranteed step, which the loose bound
+            // makes tens of times shorter than the ridge's own scale.
+            let c = 2.0 * (slope * length - gain) / (length * length);
+            let retry = slope / c;
+            if !a.retried && c > 0.0 && retry.is_finite() {
+                a.retry = Some(retry.min(0.5 * length));
+                a.retried = true;
+            } else {
+                a.fallback = true;
+            }
         } else {
             // A guaranteed step (or one cut short by a bound) that rounding made worse: the
             // next proposal is the guaranteed step at half the length, and so on.
@@ -450,6 +503,7 @@ pub fn find_maxima(
         .map(|at| Ascent::new(at, params))
         .collect();
 
+    let mut trails = Trails::new(params.join_radius);
     loop {
         let mut active = Vec::new();
         let mut stationary = Vec::new();
@@ -500,9 +554,21 @@ pub fn find_maxima(
                 .iter_mut()
                 .map(|c| c.take().expect("each result used once"));
             match a.proposal.take().expect("active has a proposal") {
-                Proposal::Step { promised, long, .. } => {
+                Proposal::Step {
+                    promised,
+                    long,
+                    length,
+                    slope,
+                    ..
+                } => {
                     let candidate = candidates.into_iter().next().expect("one point per step");
-                    if ctx.settle_step(a, candidate, promised, long) {
+                    let step = StepOutcome {
+                        promised,
+                        long,
+                        length,
+                        slope,
+                    };
+                    if ctx.settle_step(a, candidate, &step) {
                         stats.steps += 1;
                     }
                 }
@@ -526,6 +592,7 @@ pub fn find_maxima(
             }
         }
         join_met_starts(&mut ascents, params.join_radius);
+        trails.join_and_record(&mut ascents);
     }
 
     let found: Vec<Maximum> = (0..ascents.len())
@@ -555,9 +622,15 @@ pub fn find_maxima(
 /// Lets every running start that shares a `radius` cell with a start of higher merit (ties: the
 /// lower index) join it. The order makes joins acyclic.
 fn join_met_starts(ascents: &mut [Ascent], radius: f64) {
-    let cell =
-        |z: &DVector<f64>| -> Vec<i64> { z.iter().map(|v| (v / radius).floor() as i64).collect() };
-    let mut leader: std::collections::HashMap<Vec<i64>, usize> = std::collections::HashMap::new();
+    // Every start's cell, computed once into one buffer; the map borrows its keys from it.
+    let d = ascents.first().map_or(0, |a| a.at.z.len());
+    let cells: Vec<i64> = ascents
+        .iter()
+        .flat_map(|a| a.at.z.iter().map(|v| (v / radius).floor() as i64))
+        .collect();
+    let cell = |i: usize| &cells[i * d..(i + 1) * d];
+    let mut leader: std::collections::HashMap<&[i64], usize> =
+        std::collections::HashMap::with_capacity(ascents.len());
     for (i, a) in ascents.iter().enumerate() {
         if a.joined.is_some() {
             continue;
@@ -567,7 +640,7 @@ fn join_met_starts(ascents: &mut [Ascent], radius: f64) {
             b.at.merit > a.at.merit || (b.at.merit == a.at.merit && j < i)
         };
         leader
-            .entry(cell(&a.at.z))
+            .entry(cell(i))
             .and_modify(|j| {
                 if !better(*j) {
                     *j = i;
@@ -575,15 +648,79 @@ fn join_met_starts(ascents: &mut [Ascent], radius: f64) {
             })
             .or_insert(i);
     }
-    for (i, a) in ascents.iter_mut().enumerate() {
-        if a.done || a.joined.is_some() {
-            continue;
+    let joins: Vec<(usize, usize)> = ascents
+        .iter()
+        .enumerate()
+        .filter(|(_, a)| !a.done && a.joined.is_none())
+        .filter_map(|(i, _)| match leader.get(cell(i)) {
+            Some(&j) if j != i => Some((i, j)),
+            _ => None,
+        })
+        .collect();
+    for (i, j) in joins {
+        ascents[i].joined = Some(j);
+        ascents[i].done = true;
+    }
+}
+
+/// The cells every ascent has visited, with the best merit it had there: a start that enters a
+/// cell another ascent passed through at a merit at least its own joins that ascent.
+struct Trails {
+    radius: f64,
+    cells: std::collections::HashMap<Box<[i64]>, (usize, f64)>,
+    key: Vec<i64>,
+}
+
+impl Trails {
+    fn new(radius: f64) -> Self {
+        Self {
+            radius,
+            cells: std::collections::HashMap::new(),
+            key: Vec::new(),
         }
-        if let Some(&j) = leader.get(&cell(&a.at.z))
-            && j != i
-        {
-            a.joined = Some(j);
-            a.done = true;
+    }
+
+    fn cell(&mut self, z: &DVector<f64>) {
+        self.key.clear();
+        self.key
+            .extend(z.iter().map(|v| (v / self.radius).floor() as i64));
+    }
+
+    fn join_and_record(&mut self, ascents: &mut [Ascent]) {
+        let root = |ascents: &[Ascent], mut k: usize| {
+            while let Some(j) = ascents[k].joined {
+                k = j;
+            }
+            k
+        };
+        for i in 0..ascents.len() {
+            if ascents[i].joined.is_some() {
+                continue;
+            }
+            self.cell(&ascents[i].at.z);
+            let merit = ascents[i].at.merit;
+            if !ascents[i].done
+                && let Some(&(j, m)) = self.cells.get(&self.key[..])
+                && m >= merit
+            {
+                let r = root(ascents, j);
+                if r != i {
+                    ascents[i].joined = Some(r);
+                    ascents[i].done = true;
+                    continue;
+                }
+            }
+            match self.cells.get_mut(&self.key[..]) {
+                Some(e) => {
+                    if merit > e.1 {
+                        *e = (i, merit);
+                    }
+                }
+                None => {
+                    self.cells
+                        .insert(self.key.clone().into_boxed_slice(), (i, merit));
+                }
+            }
         }
     }
 }
@@ -832,20 +969,70 @@ mod tests {
             let mut lengths = Vec::new();
             for _ in 0..3 {
                 ctx.propose(&mut a);
-                let Some(Proposal::Step { z, promised, long }) = a.proposal.take() else {
+                let Some(Proposal::Step {
+                    z,
+                    promised,
+                    long,
+                    length,
+                    slope,
+                }) = a.proposal.take()
+                else {
                     panic!("expected a step");
                 };
                 assert!(!long);
                 lengths.push((&z - &a.at.z).norm());
                 let mut worse = a.at.clone();
                 worse.merit -= 1.0;
-                assert!(!ctx.settle_step(&mut a, worse, promised, long));
+                let step = StepOutcome {
+                    promised,
+                    long,
+                    length,
+                    slope,
+                };
+                assert!(!ctx.settle_step(&mut a, worse, &step));
             }
             assert!(lengths[0] > 0.0);
             for w in lengths.windows(2) {
                 assert!((w[1] - 0.5 * w[0]).abs() <= 1e-12 * w[0], "{lengths:?}");
             }
         }
+    }
+
+    #[test]
+    fn a_start_joins_a_trail_only_where_the_trail_was_at_least_as_high() {
+        let gp = gp_2d(&[([0.0, 0.0], 0.3), ([0.8, 0.3], 0.9)]);
+        let bounds = Bounds::new(vec![[-2.0, 2.0]; 2]).unwrap();
+        let params = SearchParams::default();
+        let ctx = Context::new(&gp, &bounds, &params);
+        let at = |x: [f64; 2]| ctx.probe(vec![gp.scale(&x)]).pop().unwrap();
+        let mut ascents = vec![
+            Ascent::new(at([0.5, 0.2]), &params),
+            Ascent::new(at([-1.5, 1.5]), &params),
+        ];
+        let mut trails = Trails::new(params.join_radius);
+        trails.join_and_record(&mut ascents);
+        assert!(ascents.iter().all(|a| a.joined.is_none()));
+        // The first ascent moves on; the second arrives where the first was, at a lower merit.
+        ascents[0].at = at([0.7, 0.3]);
+        let mut lower = at([0.5, 0.2]);
+        lower.merit -= 1e-3;
+        ascents[1].at = lower;
+        trails.join_and_record(&mut ascents);
+        assert_eq!(ascents[1].joined, Some(0));
+        assert!(ascents[1].done && ascents[0].joined.is_none());
+        // A start that is higher than the trail was there does not join it.
+        let mut again = vec![
+            Ascent::new(at([0.5, 0.2]), &params),
+            Ascent::new(at([-1.5, 1.5]), &params),
+        ];
+        let mut trails = Trails::new(params.join_radius);
+        trails.join_and_record(&mut again);
+        again[0].at = at([0.7, 0.3]);
+        let mut higher = at([0.5, 0.2]);
+        higher.merit += 1e-3;
+        again[1].at = higher;
+        trails.join_and_record(&mut again);
+        assert!(again[1].joined.is_none() && !again[1].done);
     }
 
     #[test]

@@ -22,9 +22,13 @@
 //! with standard deviation σ₀ the standard deviation stays above `σ₀ − σ_a·reach`; the search
 //! limits its reach to `σ₀ / (2σ_a)` so that the lower bound p(σ) is at least σ₀/2.
 
+use super::exp::exp_nonpositive;
+
 /// `max(1, s − 1) exp(−s/2)` for `s = ρ²`: the kernel curvature profile.
 fn curvature_profile(s: f64) -> f64 {
-    (s - 1.0).max(1.0) * (-0.5 * s).exp()
+    // The vectorisable exponential is within a few ulp of the true one; the factor makes the
+    // bound an upper bound of the exact profile all the same.
+    (s - 1.0).max(1.0) * exp_nonpositive(-0.5 * s) * (1.0 + 1e-14)
 }
 
 /// Upper bound on `|∂²k/∂t²| / σ_a²` of one kernel term, along any unit direction, over every
