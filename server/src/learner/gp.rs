@@ -16,6 +16,9 @@ use rayon::prelude::*;
 
 /// Number of probe points handled by one parallel task.
 const PROBE_CHUNK: usize = 64;
+/// Points per parallel task of [`Gp::predict_scaled`]: a plot has thousands, and each task's
+/// products repack L⁻¹, so its tasks are larger than the search's.
+const PREDICT_CHUNK: usize = 512;
 /// Rows of L⁻¹ multiplied at once by [`Gp::predict_scaled`]: smaller blocks skip more of the
 /// upper triangle's zeros, larger ones keep the products efficient.
 const PREDICT_BLOCK: usize = 64;
@@ -415,10 +418,10 @@ impl Gp {
     /// only the lower triangle of L⁻¹ is multiplied (in row blocks), a bit over half the work
     /// of a probe's product with the full precision matrix.
     pub fn predict_scaled(&self, zs: &[DVector<f64>]) -> Vec<(f64, f64)> {
-        if zs.len() <= PROBE_CHUNK {
+        if zs.len() <= PREDICT_CHUNK {
             return self.predict_chunk(zs);
         }
-        zs.par_chunks(PROBE_CHUNK)
+        zs.par_chunks(PREDICT_CHUNK)
             .flat_map_iter(|chunk| self.predict_chunk(chunk))
             .collect()
     }
