@@ -8,6 +8,7 @@ pub mod http;
 pub mod lab;
 pub mod learner;
 pub mod motion;
+pub mod numeric;
 pub mod perception;
 pub mod robot;
 pub mod scene;

@@ -9,7 +9,6 @@
 //! O(N²): a new row r of `L⁻¹` adds `r rᵀ` to A. The explicit A lets the mode search evaluate
 //! many points at once as one matrix product.
 
-use super::exp;
 use super::square::Square;
 use nalgebra::{DMatrix, DMatrixView, DVector};
 use rayon::prelude::*;
@@ -188,7 +187,7 @@ impl Gp {
             .zip(self.z.column(j).iter())
             .map(|(a, b)| (a - b) * (a - b))
             .sum();
-        self.signal_var * exp::exp_nonpositive(-0.5 * sq)
+        self.signal_var * crate::numeric::exp_nonpositive(-0.5 * sq)
     }
 
     /// Adds one observation in O(N²), extending the Cholesky factor by one row. Falls back to a
@@ -357,7 +356,7 @@ impl Gp {
     /// Kernel values σ_a² exp(−½ ρ²) from squared distances.
     fn kernel_from_squared(&self, sq: &DMatrix<f64>) -> DMatrix<f64> {
         let mut k = DMatrix::zeros(sq.nrows(), sq.ncols());
-        exp::kernel_values(sq.as_slice(), self.signal_var, k.as_mut_slice());
+        crate::numeric::kernel_values(sq.as_slice(), self.signal_var, k.as_mut_slice());
         k
     }
 
@@ -515,7 +514,7 @@ impl Gp {
         }
         let r = DMatrix::from_fn(n, d, |j, i| self.z[(i, j)] - z[i]);
         let k = DVector::from_fn(n, |j, _| {
-            self.signal_var * exp::exp_nonpositive(-0.5 * r.row(j).norm_squared())
+            self.signal_var * crate::numeric::exp_nonpositive(-0.5 * r.row(j).norm_squared())
         });
         let precision = self.precision.view();
         let beta = &precision * &k;

@@ -5,7 +5,6 @@
 mod bounds;
 mod cgb;
 mod error;
-mod exp;
 pub mod gp;
 pub mod hyperparameters;
 mod landscape;

@@ -22,7 +22,7 @@
 //! with standard deviation σ₀ the standard deviation stays above `σ₀ − σ_a·reach`; the search
 //! limits its reach to `σ₀ / (2σ_a)` so that the lower bound p(σ) is at least σ₀/2.
 
-use super::exp::exp_nonpositive;
+use crate::numeric::exp_nonpositive;
 
 /// `max(1, s − 1) exp(−s/2)` for `s = ρ²`: the kernel curvature profile.
 fn curvature_profile(s: f64) -> f64 {

@@ -9,7 +9,7 @@ use std::ops::Range;
 use nalgebra::{Matrix3, Point3, Vector3};
 
 use super::detractor::{DetractorParams, LOG_WEIGHT_CUTOFF};
-use super::exp_kernel::exp_nonpositive;
+use crate::numeric::exp_nonpositive;
 use crate::perception::Ecvd;
 
 /// Which of a plan's edges a field reads.

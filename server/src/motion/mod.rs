@@ -10,7 +10,6 @@ pub mod detractor;
 pub mod detractor_edges;
 pub mod dmp;
 mod error;
-mod exp_kernel;
 pub mod figures;
 pub mod fit;
 pub mod formats;

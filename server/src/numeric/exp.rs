@@ -79,4 +79,12 @@ mod tests {
             assert!(ulps(*o, 0.5625 * (-0.5 * v).exp()) <= 4);
         }
     }
+
+    #[test]
+    fn the_split_of_ln2_is_exact_and_complete() {
+        // n · LN2_HI is exact: LN2_HI has at least 11 trailing zero bits in its mantissa.
+        assert_eq!(LN2_HI.to_bits() & 0x7ff, 0);
+        let residual = (LN2_HI - std::f64::consts::LN_2) + LN2_LO;
+        assert!(residual.abs() < 1e-16, "{residual:e}");
+    }
 }
