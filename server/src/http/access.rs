@@ -159,8 +159,28 @@ fn presented(req: &Request) -> Option<String> {
         q.split('&')
             .filter_map(|pair| pair.split_once('='))
             .find(|(k, _)| *k == "access_token")
-            .map(|(_, v)| v.to_owned())
+            .and_then(|(_, v)| percent_decoded(v))
     })
+}
+
+/// A query value with its `%XX` escapes decoded (the dashboard writes the token with
+/// `encodeURIComponent`, and a token from a file may hold `&`, `#` or `%`); None when an escape
+/// is broken or the result is not UTF-8.
+fn percent_decoded(v: &str) -> Option<String> {
+    let bytes = v.as_bytes();
+    let mut out = Vec::with_capacity(bytes.len());
+    let mut i = 0;
+    while i < bytes.len() {
+        if bytes[i] == b'%' {
+            let hex = std::str::from_utf8(bytes.get(i + 1..i + 3)?).ok()?;
+            out.push(u8::from_str_radix(hex, 16).ok()?);
+            i += 3;
+        } else {
+            out.push(bytes[i]);
+            i += 1;
+        }
+    }
+    String::from_utf8(out).ok()
 }
 
 /// Middleware: refuses a request that needs the token and lacks it (401 `unauthorized`) or
@@ -336,6 +356,14 @@ mod tests {
             Some("https://lab.example")
         );
         assert_eq!(allowed(&open, "https://evil.example").await, None);
+    }
+
+    #[test]
+    fn a_websocket_token_is_percent_decoded() {
+        assert_eq!(percent_decoded("a%26b%23c%25d").as_deref(), Some("a&b#c%d"));
+        assert_eq!(percent_decoded("plain-0123").as_deref(), Some("plain-0123"));
+        assert_eq!(percent_decoded("broken%2"), None);
+        assert_eq!(percent_decoded("broken%zz"), None);
     }
 
     #[test]
