@@ -155,32 +155,9 @@ fn presented(req: &Request) -> Option<String> {
     if bearer.is_some() || !is_websocket_upgrade(req) {
         return bearer;
     }
-    req.uri().query().and_then(|q| {
-        q.split('&')
-            .filter_map(|pair| pair.split_once('='))
-            .find(|(k, _)| *k == "access_token")
-            .and_then(|(_, v)| percent_decoded(v))
-    })
-}
-
-/// A query value with its `%XX` escapes decoded (the dashboard writes the token with
-/// `encodeURIComponent`, and a token from a file may hold `&`, `#` or `%`); None when an escape
-/// is broken or the result is not UTF-8.
-fn percent_decoded(v: &str) -> Option<String> {
-    let bytes = v.as_bytes();
-    let mut out = Vec::with_capacity(bytes.len());
-    let mut i = 0;
-    while i < bytes.len() {
-        if bytes[i] == b'%' {
-            let hex = std::str::from_utf8(bytes.get(i + 1..i + 3)?).ok()?;
-            out.push(u8::from_str_radix(hex, 16).ok()?);
-            i += 3;
-        } else {
-            out.push(bytes[i]);
-            i += 1;
-        }
-    }
-    String::from_utf8(out).ok()
+    let query =
+        axum::extract::Query::<std::collections::HashMap<String, String>>::try_from_uri(req.uri());
+    query.ok()?.0.remove("access_token")
 }
 
 /// Middleware: refuses a request that needs the token and lacks it (401 `unauthorized`) or
@@ -322,6 +299,30 @@ mod tests {
     }
 
     #[tokio::test]
+    async fn a_websocket_token_with_reserved_characters_is_read_percent_decoded() {
+        use crate::http::test_support::{call, request, test_app_with_access};
+        let (app, _) = test_app_with_access(AccessPolicy {
+            token: Some(Token("lab&secret#100%+0123".into())),
+            allowed_origins: Vec::new(),
+        });
+        let upgrade = |query: &str| {
+            let mut r = request("GET", &format!("/api/sessions/nope/events?{query}"), "");
+            let h = r.headers_mut();
+            h.insert(header::UPGRADE, HeaderValue::from_static("websocket"));
+            h.insert(header::CONNECTION, HeaderValue::from_static("upgrade"));
+            r
+        };
+        // As the dashboard writes it, with encodeURIComponent.
+        let (s, _) = call(&app, upgrade("access_token=lab%26secret%23100%25%2B0123")).await;
+        assert_ne!(s, StatusCode::UNAUTHORIZED);
+        let (s, v) = call(&app, upgrade("access_token=lab")).await;
+        assert_eq!(
+            (s, v["error"].as_str()),
+            (StatusCode::UNAUTHORIZED, Some("invalid_token"))
+        );
+    }
+
+    #[tokio::test]
     async fn cors_answers_only_the_allowed_origins() {
         use crate::http::test_support::{request, test_app, test_app_with_access};
         let preflight = |origin: &'static str| {
@@ -356,14 +357,6 @@ mod tests {
             Some("https://lab.example")
         );
         assert_eq!(allowed(&open, "https://evil.example").await, None);
-    }
-
-    #[test]
-    fn a_websocket_token_is_percent_decoded() {
-        assert_eq!(percent_decoded("a%26b%23c%25d").as_deref(), Some("a&b#c%d"));
-        assert_eq!(percent_decoded("plain-0123").as_deref(), Some("plain-0123"));
-        assert_eq!(percent_decoded("broken%2"), None);
-        assert_eq!(percent_decoded("broken%zz"), None);
     }
 
     #[test]
