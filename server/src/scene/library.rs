@@ -424,6 +424,34 @@ mod tests {
     }
 
     #[test]
+    fn only_shipped_scenes_have_an_oracle_and_a_clutter_scene_takes_its_objects() {
+        let data = tempfile::tempdir().unwrap();
+        let oracles = tempfile::tempdir().unwrap();
+        let report = "rank,mean,std\n1,0.6,0.05\n";
+        for dir in ["paddle", "my-paddle"] {
+            std::fs::create_dir(oracles.path().join(dir)).unwrap();
+            std::fs::write(oracles.path().join(dir).join("reevaluated.csv"), report).unwrap();
+        }
+        let library = SceneLibrary::new(
+            SceneLibrary::shipped().builtin_dir.clone(),
+            Some(data.path()),
+        )
+        .with_oracle_dir(oracles.path());
+        let uploaded = SceneName::new("my-paddle").unwrap();
+        library.store(&uploaded, &paddle_text()).unwrap();
+        let oracle = |name: &str| library.oracle(&SceneName::new(name).unwrap());
+        assert_eq!(oracle("paddle").map(|o| o.mean), Some(0.6));
+        assert_eq!(oracle("paddle-clutter").map(|o| o.mean), Some(0.6));
+        assert_eq!(oracle("wooden-box"), None, "no report, no oracle");
+        assert_eq!(
+            oracle("my-paddle"),
+            None,
+            "a report under an uploaded name says nothing"
+        );
+        assert_eq!(SceneLibrary::shipped().oracle(&uploaded), None);
+    }
+
+    #[test]
     fn uploads_are_validated_stored_listed_and_never_overwrite() {
         let data = tempfile::tempdir().unwrap();
         let library = SceneLibrary::new(

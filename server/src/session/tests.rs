@@ -273,7 +273,7 @@ fn a_session_naming_an_unknown_demonstration_is_refused_and_leaves_nothing() {
 }
 
 #[test]
-fn a_shipped_scene_shows_its_measured_oracle_and_an_uploaded_one_none() {
+fn a_session_in_a_clutter_scene_carries_its_objects_measured_oracle() {
     let store = Arc::new(Store::in_memory().unwrap());
     let learners = Arc::new(Learners::load(store.clone()).unwrap());
     let oracles = SceneLibrary::shipped_oracle_dir();
