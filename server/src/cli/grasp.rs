@@ -40,6 +40,10 @@ pub struct GraspArgs {
     /// Plan without detractor fields.
     #[arg(long)]
     pub no_detractors: bool,
+    /// Override a detractor parameter of the reactive plan, NAME=VALUE (repeatable; names as in
+    /// `DetractorParams`, e.g. `max_acceleration=2`), for tuning the reactive controller.
+    #[arg(long = "detractor", value_parser = grasplab::session::task_command::parse_detractor)]
+    pub detractor: Vec<(String, f64)>,
     /// Write a Rerun recording of the trial here (.rrd).
     #[arg(long)]
     pub rrd: Option<PathBuf>,
@@ -62,6 +66,12 @@ pub fn grasp(args: &GraspArgs) -> anyhow::Result<String> {
     let mut params = PlanParams::default();
     if args.no_detractors {
         params.detractors = None;
+    } else if !args.detractor.is_empty() {
+        let mut detractors = params.detractors.unwrap_or_default();
+        for (name, value) in &args.detractor {
+            detractors.set(name, *value).map_err(anyhow::Error::msg)?;
+        }
+        params.detractors = Some(detractors);
     }
     let trial = run_trial(robot, &skill, &args.grasp, &params)?;
     if let Some(path) = &args.rrd {

@@ -46,6 +46,20 @@ pub struct DetractorParams {
     pub tip_gain: f64,
     /// σ_d of the reaching field of clutter at the fingertips, m (default `0.05`, as at the palm).
     pub tip_width: f64,
+    /// Largest acceleration the hand's detractor may add to the reach, m/s² (default `40`); a
+    /// stronger push is scaled down to it, keeping its direction.
+    ///
+    /// The clutter gains above push hard where the open fingers pass close to clutter. Uncapped,
+    /// a wine bottle beside the hand's rest pose kicked the planned hand to 1.7 m/s within 60 ms;
+    /// the arm lagged its plan by up to 28 cm and the late, swinging hand knocked the watering
+    /// can (a rim grasp scored 0 in 3 of 6 seeds). Measured with `grasplab grasp --scene
+    /// watering-can-clutter --grasp=-0.027,-0.016,0.177,-0.030,-0.007,0.800 --seed 1..6
+    /// --detractor max_acceleration=A` and `grasplab demonstrations grasps --scene paddle-clutter
+    /// --shipped --seeds 3 --detractor max_acceleration=A`: at 4 and 8 the fingers touched the
+    /// bottle in most trials; at 15–40 the arm tracks its plan within 2.7 mm, the rim grasp scores
+    /// 0.46–0.78 in every seed without touching clutter, and the paddle's demonstrations touch
+    /// clutter in 4 % of trials (2.7 % uncapped, 43 % at 20); at 80 the arm lags by 9–12 cm again.
+    pub max_acceleration: f64,
 }
 
 impl Default for DetractorParams {
@@ -60,6 +74,7 @@ impl Default for DetractorParams {
             clutter_closing: 8.0,
             tip_gain: 8.0,
             tip_width: 0.05,
+            max_acceleration: 40.0,
         }
     }
 }
@@ -82,11 +97,12 @@ impl DetractorParams {
             "clutter_closing" => &mut self.clutter_closing,
             "tip_gain" => &mut self.tip_gain,
             "tip_width" => &mut self.tip_width,
+            "max_acceleration" => &mut self.max_acceleration,
             _ => {
                 return Err(format!(
                     "unknown detractor parameter {name:?} (reach_weight_scale, reach_scale, \
                      reach_width, finger_scale, finger_edge_length, clutter_closing, tip_gain, \
-                     tip_width)"
+                     tip_width, max_acceleration)"
                 ));
             }
         };

@@ -286,7 +286,9 @@ fn plan_with(
                     x,
                     &mut finger_push,
                 )
-                .map_or(Vector3::zeros(), |(push, v_r)| task_from_world * push * v_r),
+                .map_or(Vector3::zeros(), |(push, v_r)| {
+                    r.capped(task_from_world * push * v_r, tau)
+                }),
             None => Vector3::zeros(),
         };
         // Reach (Eq. 3 plus the detractor, in the task frame).
@@ -403,6 +405,18 @@ impl<'a> Reactive<'a> {
     /// each finger's into `finger_push`, strength included (positive closes), and the hand's,
     /// world frame, without its strength v_r, with v_r; None while the hand's field is off.
     #[allow(clippy::too_many_arguments)]
+    /// `push` (a DMP's external term, acceleration · τ²) scaled down to the detractor's largest
+    /// acceleration, direction kept.
+    fn capped(&self, push: Vector3<f64>, tau: f64) -> Vector3<f64> {
+        let limit = self.params.max_acceleration * tau * tau;
+        let norm = push.norm();
+        if norm > limit {
+            push * (limit / norm)
+        } else {
+            push
+        }
+    }
+
     fn pushes(
         &mut self,
         fields: &mut impl FieldSums,
@@ -709,6 +723,54 @@ mod tests {
         );
         let (dp, dq, df) = final_errors(&with, &grasp);
         assert!(dp < 1e-3 && dq < 0.01 && df < 0.01, "{dp} {dq} {df}");
+    }
+
+    #[test]
+    fn the_detractor_adds_at_most_its_largest_acceleration_to_the_reach() {
+        let skill = skill();
+        let hand = BarrettHand::default();
+        let grasp = side_grasp();
+        let mut request = bare_request(&grasp);
+        // A vertical clutter edge 3 cm beside the hand at rest: the push is at its strongest
+        // from the first step.
+        let at_rest = start().translation.vector;
+        let ecvds: Vec<Ecvd> = (0..=20)
+            .map(|j| {
+                let p = Point3::new(at_rest.x, at_rest.y + 0.03, 0.025 * j as f64);
+                Ecvd::new(p, Vector3::z()).unwrap()
+            })
+            .collect();
+        let flags = vec![true; ecvds.len()];
+        request.ecvds_in_world = &ecvds;
+        request.clutter = &flags;
+        let peak_acceleration = |max_acceleration: Option<f64>| {
+            let detractors = max_acceleration.map(|a| DetractorParams {
+                max_acceleration: a,
+                ..DetractorParams::default()
+            });
+            let params = PlanParams {
+                detractors,
+                ..PlanParams::default()
+            };
+            let path = plan(&skill, &request, &params, &hand)
+                .unwrap()
+                .hand_in_world();
+            path.windows(3)
+                .map(|w| ((w[2] - w[1]) - (w[1] - w[0])).norm() / (params.dt * params.dt))
+                .fold(0.0, f64::max)
+        };
+        let nominal = peak_acceleration(None);
+        let uncapped = peak_acceleration(Some(1e9));
+        let capped = peak_acceleration(Some(5.0));
+        assert!(
+            uncapped > nominal + 15.0,
+            "uncapped {uncapped} m/s², nominal {nominal}"
+        );
+        // The cap bounds the push; the DMP's own spring and damping still answer the detour.
+        assert!(
+            capped <= nominal + 1.5 * 5.0,
+            "capped {capped} m/s², nominal {nominal}"
+        );
     }
 
     /// The closest any fingertip of `plan` comes to `edges`.
