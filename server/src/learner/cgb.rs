@@ -203,9 +203,8 @@ impl Learner {
             .max_by(|a, b| a.2.total_cmp(&b.2))
     }
 
-    /// Fits the kernel widths to the data (their most probable values under the marginal
-    /// likelihood and `fit`'s prior) and rebuilds the model (O(N³) per likelihood evaluation).
-    /// Returns the objective reached: log marginal likelihood plus log prior.
+    /// Fits the kernel widths to the data by maximising the log marginal likelihood and rebuilds
+    /// the model (O(N³) per likelihood evaluation). Returns the log marginal likelihood reached.
     pub fn fit_widths(&mut self, fit: &WidthFit) -> f64 {
         let data: Vec<(Vec<f64>, f64)> = self
             .observations

@@ -1,14 +1,4 @@
-//! Kernel widths fitted to the data (Section 2.6): the most probable widths under the GP's
-//! marginal likelihood and a log-normal prior on each width.
-//!
-//! The paper fits the widths to the demonstrated grasps alone: 7–25 points in six dimensions.
-//! There the marginal likelihood keeps rising as the kernels widen, and a plain maximum put every
-//! width of every shipped scene at the cap of the whole range; a GP that smooth extrapolates the
-//! demonstrations' rewards to the far corners of the bounds (μ ≈ 0.6 in the watering can's),
-//! and the learner spent its first 25 trials there. The prior, log(w / range) ~ N(log 0.3, 0.5²),
-//! keeps the fit where a handful of grasps can say something: it gave the demonstrations widths
-//! of 0.3–0.4 of each range for the box and the can and 0.45–0.65 for the paddle, whose
-//! demonstrations do favour wider kernels.
+//! Kernel widths fitted by maximising the GP's log marginal likelihood (Section 2.6).
 //!
 //! The search runs in log-width space by gradient ascent with backtracking, from several
 //! starts (the current widths and fixed fractions of each range); σ_a and σ_s stay fixed, since
@@ -31,12 +21,6 @@ pub struct WidthFit {
     /// identifiable from data inside the box, and few demonstrations otherwise drive the
     /// likelihood to ever wider kernels).
     pub max_fraction: f64,
-    /// Median of the log-normal prior on each width, as a fraction of its range (default `0.3`;
-    /// `None`: no prior, the plain maximum of the marginal likelihood).
-    pub prior_fraction: Option<f64>,
-    /// Standard deviation of the prior's log width (default `0.5`: a width within a factor of
-    /// e^±0.5 ≈ 0.6–1.65 of the median is one standard deviation away).
-    pub prior_log_std: f64,
 }
 
 impl Default for WidthFit {
@@ -46,8 +30,6 @@ impl Default for WidthFit {
             iterations: 60,
             min_fraction: 1e-3,
             max_fraction: 1.0,
-            prior_fraction: Some(0.3),
-            prior_log_std: 0.5,
         }
     }
 }
@@ -79,28 +61,8 @@ pub fn log_marginal_likelihood(gp: &Gp) -> (f64, Vec<f64>) {
     (lml, grad)
 }
 
-/// The log prior density of log widths `log_w` (up to a constant) and its gradient, for the
-/// prior of `fit` over `bounds`; zero without one.
-fn log_prior(log_w: &[f64], bounds: &Bounds, fit: &WidthFit) -> (f64, Vec<f64>) {
-    let Some(fraction) = fit.prior_fraction else {
-        return (0.0, vec![0.0; log_w.len()]);
-    };
-    let var = fit.prior_log_std * fit.prior_log_std;
-    let mut value = 0.0;
-    let grad = log_w
-        .iter()
-        .enumerate()
-        .map(|(i, l)| {
-            let d = l - (fraction * bounds.range(i)).ln();
-            value -= 0.5 * d * d / var;
-            -d / var
-        })
-        .collect();
-    (value, grad)
-}
-
-/// Kernel widths (input units) that maximise the log marginal likelihood of the observations
-/// plus the log prior of `fit`, and that sum.
+/// Kernel widths (input units) that maximise the log marginal likelihood of the observations,
+/// and that likelihood.
 pub fn fit_widths(
     observations: &[(Vec<f64>, f64)],
     bounds: &Bounds,
@@ -134,18 +96,10 @@ pub fn fit_widths(
     for f in &fit.start_fractions {
         starts.push((0..d).map(|i| (f * bounds.range(i)).ln()).collect());
     }
-    let objective = |log_w: &[f64]| {
-        let (lml, mut grad) = log_marginal_likelihood(&build(log_w));
-        let (prior, prior_grad) = log_prior(log_w, bounds, fit);
-        for (g, p) in grad.iter_mut().zip(prior_grad) {
-            *g += p;
-        }
-        (lml + prior, grad)
-    };
     let mut best = (current.to_vec(), f64::NEG_INFINITY);
     for mut theta in starts {
         clamp(&mut theta);
-        let (mut value, mut grad) = objective(&theta);
+        let (mut value, mut grad) = log_marginal_likelihood(&build(&theta));
         let mut rate = 0.1;
         for _ in 0..fit.iterations {
             let g_norm = grad.iter().map(|g| g * g).sum::<f64>().sqrt();
@@ -160,7 +114,7 @@ pub fn fit_widths(
                     .map(|(t, g)| t + rate * g / g_norm)
                     .collect();
                 clamp(&mut next);
-                let (v, gr) = objective(&next);
+                let (v, gr) = log_marginal_likelihood(&build(&next));
                 if v.is_finite() && v > value {
                     theta = next;
                     value = v;
@@ -222,53 +176,6 @@ mod tests {
                 g[i]
             );
         }
-    }
-
-    /// The watering can's ten demonstrated grasps (scenes/grasps/watering-can.csv) in its bounds.
-    fn can_demonstrations() -> (Vec<(Vec<f64>, f64)>, Bounds) {
-        let rows = [
-            [-0.0748, -0.0419, 0.1740, -0.1352, -0.0401, 0.0921, 0.157],
-            [-0.0744, -0.0370, 0.1937, 0.1477, -0.0066, 0.0147, 0.110],
-            [-0.0946, -0.0324, 0.1691, -0.1288, 0.1007, 0.2828, 0.195],
-            [-0.0550, -0.0325, 0.1616, -0.0036, -0.0201, -0.2145, 0.040],
-            [-0.0930, -0.0325, 0.1712, -0.0447, -0.2173, -0.2620, 0.000],
-            [-0.0623, -0.0191, 0.1626, 0.0259, 0.0967, 0.0184, 0.154],
-            [-0.0038, -0.0009, 0.1639, 0.0523, 0.1090, 0.0602, 0.427],
-            [0.0234, -0.0317, 0.1784, 0.2646, -0.0338, 0.0671, 0.372],
-            [-0.0069, -0.0325, 0.1831, 0.1601, -0.0373, 0.1357, 0.112],
-            [0.0234, -0.0101, 0.1895, 0.0016, 0.0314, 0.0295, 0.494],
-        ];
-        let bounds = Bounds::new(vec![
-            [-0.11, 0.05],
-            [-0.06, 0.02],
-            [0.15, 0.21],
-            [-0.3, 0.3],
-            [-0.3, 0.3],
-            [-0.8, 0.8],
-        ])
-        .unwrap();
-        let obs = rows.iter().map(|r| (r[..6].to_vec(), r[6])).collect();
-        (obs, bounds)
-    }
-
-    #[test]
-    fn the_width_prior_keeps_a_few_demonstrations_from_widening_every_kernel_to_the_cap() {
-        let (obs, bounds) = can_demonstrations();
-        let start: Vec<f64> = (0..6).map(|i| 0.15 * bounds.range(i)).collect();
-        let fractions = |fit: &WidthFit| -> Vec<f64> {
-            let (w, _) = fit_widths(&obs, &bounds, 0.75, 0.1, &start, fit);
-            (0..6).map(|i| w[i] / bounds.range(i)).collect()
-        };
-        let plain = fractions(&WidthFit {
-            prior_fraction: None,
-            ..WidthFit::default()
-        });
-        assert!(plain.iter().all(|f| *f > 0.9), "plain maximum {plain:?}");
-        let with_prior = fractions(&WidthFit::default());
-        assert!(
-            with_prior.iter().all(|f| (0.2..0.6).contains(f)),
-            "with the prior {with_prior:?}"
-        );
     }
 
     #[test]
