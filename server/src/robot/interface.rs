@@ -62,6 +62,13 @@ pub enum RobotError {
     /// The backend itself failed (model, simulator, connection).
     #[error("robot backend: {0}")]
     Backend(String),
+    /// The safety check refused the motion before anything moved.
+    #[error("motion refused: {0}")]
+    Refused(#[from] super::safety::SafetyViolation),
+    /// The trial was interrupted: the driver went silent or away, reported an error, sent
+    /// something the protocol does not allow, or the arm was stopped.
+    #[error("trial interrupted: {0}")]
+    Fault(String),
 }
 
 /// A robot that grasps: simulated, dummy or real. Methods take `&self` so one robot can be

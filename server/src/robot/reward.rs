@@ -20,7 +20,7 @@
 //! or twist in the hand drag the squeezing fingers 0.6–1.4 rad (0.30–0.06). A grasp that does
 //! not move at all scores 1.
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// Parameters of the reward formula.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -42,7 +42,7 @@ impl Default for RewardParams {
 }
 
 /// What a trial measured during the lift and hold.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct LiftMeasurement {
     /// The commanded lift height, m.
     pub lift_height: f64,

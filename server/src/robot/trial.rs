@@ -2,12 +2,12 @@
 //! trajectories and timing — the record every robot backend returns.
 
 use nalgebra::Isometry3;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use super::reward::LiftMeasurement;
 
 /// The phases of a trial, in order (Section 4.2.1 of the paper, Figure 9).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Phase {
     /// The objects settle on the table before the robot moves.
@@ -36,7 +36,7 @@ impl Phase {
 }
 
 /// When a phase started and ended, in trial time (s).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct PhaseSpan {
     /// The phase.
     pub phase: Phase,
@@ -62,7 +62,7 @@ impl PhaseSpan {
 /// The hardest the hand pressed on the target during the reach, before the fingers closed: a
 /// preshape that lets the fingers arrive beside the object keeps it near zero (the paper: "the
 /// fingers always opened sufficiently to accept the object without colliding with it").
-#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct ReachTouch {
     /// Largest normal contact impulse of one step between a hand link and the target, divided by
     /// the step, N (0 when the hand did not touch the target).
@@ -74,7 +74,7 @@ pub struct ReachTouch {
 }
 
 /// A touch of the robot on a clutter object during the reach, aggregated over the steps it lasted.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ClutterContact {
     /// The robot link (URDF link name) that touched.
     pub robot_link: String,
@@ -94,7 +94,7 @@ pub struct ClutterContact {
 
 /// Whether the same approach without detractor fields and preshaping would have hit clutter
 /// (the paper's check: 8.3 % of reactive grasps against 85.4 % without).
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ReverseCheck {
     /// True if any robot link would have intersected a clutter object.
     pub would_hit: bool,
@@ -109,7 +109,7 @@ pub struct ReverseCheck {
 }
 
 /// How well the arm followed its joint targets during the reach.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 pub struct Tracking {
     /// Largest distance between the planned and the actual palm position, m.
     pub max_position_error: f64,
@@ -122,7 +122,7 @@ pub struct Tracking {
 }
 
 /// One sample of the trial's trajectories (every [`TrialOutcome::sample_period`]).
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct TrialSample {
     /// Trial time, s.
     pub time: f64,
@@ -133,12 +133,19 @@ pub struct TrialSample {
     /// Hand joint angles: spread, then the three proximal angles, rad.
     pub fingers: Vec<f64>,
     /// The palm (hand frame) in the world.
-    #[serde(serialize_with = "crate::robot::trial::serialize_pose")]
+    #[serde(
+        serialize_with = "crate::robot::trial::serialize_pose",
+        deserialize_with = "crate::robot::trial::deserialize_pose"
+    )]
     pub world_from_hand: Isometry3<f64>,
     /// The target object in the world.
-    #[serde(serialize_with = "crate::robot::trial::serialize_pose")]
+    #[serde(
+        serialize_with = "crate::robot::trial::serialize_pose",
+        deserialize_with = "crate::robot::trial::deserialize_pose"
+    )]
     pub world_from_object: Isometry3<f64>,
-    /// Every robot link, by the order of [`TrialOutcome::link_names`], in the world.
+    /// Every robot link, by the order of [`TrialOutcome::link_names`], in the world (not in
+    /// the JSON record).
     #[serde(skip)]
     pub world_from_links: Vec<Isometry3<f64>>,
     /// Every scene object (scene order, clutter included), in the world.
@@ -147,7 +154,7 @@ pub struct TrialSample {
 }
 
 /// Why a trial ended without a real attempt.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum Abort {
     /// The planned hand path leaves the arm's reach; the trial scores 0.
@@ -160,7 +167,7 @@ pub enum Abort {
 }
 
 /// Everything one trial produced.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct TrialOutcome {
     /// The reward in [0, 1] ([`super::reward`]).
     pub reward: f64,
@@ -217,4 +224,27 @@ pub(crate) fn serialize_pose<S: serde::Serializer>(
     s.serialize_field("position", &[t.x, t.y, t.z])?;
     s.serialize_field("orientation", &[q.w, q.i, q.j, q.k])?;
     s.end()
+}
+
+/// A pose written by [`serialize_pose`] (orientation renormalised).
+pub(crate) fn deserialize_pose<'de, D: serde::Deserializer<'de>>(
+    deserializer: D,
+) -> Result<Isometry3<f64>, D::Error> {
+    #[derive(Deserialize)]
+    struct Pose {
+        position: [f64; 3],
+        orientation: [f64; 4],
+    }
+    let p = Pose::deserialize(deserializer)?;
+    let [w, x, y, z] = p.orientation;
+    let q = nalgebra::Quaternion::new(w, x, y, z);
+    if !(q.norm() > 1e-9) || p.position.iter().any(|v| !v.is_finite()) {
+        return Err(serde::de::Error::custom(
+            "a pose needs a finite position and a non-zero orientation quaternion",
+        ));
+    }
+    Ok(Isometry3::from_parts(
+        nalgebra::Translation3::new(p.position[0], p.position[1], p.position[2]),
+        nalgebra::UnitQuaternion::from_quaternion(q),
+    ))
 }

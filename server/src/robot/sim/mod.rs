@@ -18,7 +18,10 @@ pub use params::SimParams;
 use super::ik::home_posture;
 use super::interface::{GraspAttempt, Robot, RobotError, RobotKind, SceneObservation};
 use super::model::RobotModel;
+use super::reach::JointPath;
+use super::safety::{SafetyLimits, SafetyParams};
 use super::trial::TrialOutcome;
+use crate::motion::Plan;
 use crate::perception::{
     ClutterParams, Observation, PoseEstimationParams, SceneRepresentation, estimate_pose,
     object_model,
@@ -32,6 +35,7 @@ pub struct SimRobot {
     model: RobotModel,
     params: SimParams,
     home: Vec<f64>,
+    safety: SafetyLimits,
     state: Mutex<State>,
 }
 
@@ -56,11 +60,13 @@ impl SimRobot {
     /// A simulated `model` in `scene`, objects placed for `seed`.
     pub fn with_model(scene: Scene, model: RobotModel, params: SimParams, seed: u64) -> Self {
         let instance = scene.instance(seed);
+        let safety = SafetyLimits::new(model.arm(), &scene, &SafetyParams::simulated());
         Self {
             scene,
             model,
             params,
             home: home_posture(),
+            safety,
             state: Mutex::new(State { seed, instance }),
         }
     }
@@ -78,6 +84,44 @@ impl SimRobot {
     /// The simulation settings.
     pub fn params(&self) -> &SimParams {
         &self.params
+    }
+
+    /// What every motion is checked against before the arm moves.
+    pub fn safety(&self) -> &SafetyLimits {
+        &self.safety
+    }
+
+    /// The arm's rest posture, rad: where every reach starts.
+    pub fn home(&self) -> &[f64] {
+        &self.home
+    }
+
+    /// Runs a trial whose reach is given as joint set-points: `reach.q[k]` at `plan.times[k]`
+    /// with `plan`'s finger angles and spread (its hand poses are what the tracking compares
+    /// with), after the same safety check as [`Robot::execute`]; `unreactive`, when given, is
+    /// reverse-checked. This is how the reference driver executes what a server streamed.
+    pub fn execute_setpoints(
+        &self,
+        plan: &Plan,
+        reach: &JointPath,
+        unreactive: Option<&Plan>,
+    ) -> Result<TrialOutcome, RobotError> {
+        let started = std::time::Instant::now();
+        let instance = self.lock().instance.clone();
+        let setup = self.setup(&instance);
+        let reverse = trial_runner::reverse_check_of(&setup, unreactive)?;
+        trial_runner::run_reach(&setup, plan, reach, reverse, started)
+    }
+
+    fn setup<'a>(&'a self, instance: &'a SceneInstance) -> TrialSetup<'a> {
+        TrialSetup {
+            scene: &self.scene,
+            instance,
+            model: &self.model,
+            home: &self.home,
+            params: &self.params,
+            safety: &self.safety,
+        }
     }
 
     /// Where the objects are this trial (the ground truth pose estimation aims for).
@@ -124,14 +168,7 @@ impl Robot for SimRobot {
 
     fn execute(&self, attempt: &GraspAttempt) -> Result<TrialOutcome, RobotError> {
         let instance = self.lock().instance.clone();
-        let setup = TrialSetup {
-            scene: &self.scene,
-            instance: &instance,
-            model: &self.model,
-            home: &self.home,
-            params: &self.params,
-        };
-        trial_runner::run(&setup, attempt)
+        trial_runner::run(&self.setup(&instance), attempt)
     }
 
     fn robot_model(&self) -> Option<&RobotModel> {

@@ -7,10 +7,11 @@ use rapier3d::parry::bounding_volume::BoundingVolume;
 use rapier3d::parry::query::intersection_test;
 use rapier3d::prelude::*;
 
-use super::trial_runner::{ReachTolerance, TrialSetup, joint_path};
+use super::trial_runner::TrialSetup;
 use super::world::{Owner, SimWorld, WorldError};
 use crate::motion::Plan;
 use crate::robot::ik::IkParams;
+use crate::robot::reach::{ReachTolerance, joint_path};
 use crate::robot::trial::ReverseCheck;
 
 /// Checks `unreactive` (the approach planned without detractors or preshaping) against the

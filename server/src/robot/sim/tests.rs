@@ -174,3 +174,89 @@ fn invalid_plans_are_refused() {
         Err(crate::robot::RobotError::InvalidPlan(_))
     ));
 }
+
+/// Peak joint speed as a fraction of the URDF's limit and peak acceleration (rad/s²) of a
+/// reach, by the safety check's finite differences.
+fn peak_rates(robot: &SimRobot, times: &[f64], q: &[Vec<f64>]) -> (f64, f64) {
+    let limits = robot.model().arm().limits();
+    let mut speed: f64 = 0.0;
+    let mut accel: f64 = 0.0;
+    let mut previous = vec![0.0; limits.len()];
+    let mut rows: Vec<&[f64]> = vec![robot.home()];
+    rows.extend(q.iter().map(Vec::as_slice));
+    let dt = times[1] - times[0];
+    for w in rows.windows(2) {
+        for (j, l) in limits.iter().enumerate() {
+            let v = (w[1][j] - w[0][j]) / dt;
+            speed = speed.max(v.abs() / l.velocity);
+            accel = accel.max(((v - previous[j]) / dt).abs());
+            previous[j] = v;
+        }
+    }
+    (speed, accel)
+}
+
+#[test]
+fn the_reaches_of_grasps_across_the_grasp_space_pass_the_simulated_arms_safety_check() {
+    use crate::robot::reach::{ReachTolerance, ik_params, joint_path};
+    use crate::robot::safety::ReachMotion;
+    let mut worst: (f64, f64) = (0.0, 0.0);
+    let mut reachable = 0;
+    for name in ["wooden-box", "paddle-clutter"] {
+        let scene = scene(name);
+        let skill = load_scene_skill(&scene).unwrap();
+        let robot = SimRobot::new(scene, SimParams::default(), 1).unwrap();
+        let observation = robot.observe().unwrap();
+        let space = robot.scene().grasp_space().clone();
+        // A seeded walk over the grasp space.
+        let mut state: u64 = 7;
+        for _ in 0..12 {
+            let grasp: [f64; 6] = std::array::from_fn(|i| {
+                state = state
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                let u = (state >> 11) as f64 / (1u64 << 53) as f64;
+                space.lo()[i] + u * (space.hi()[i] - space.lo()[i])
+            });
+            let planned = plan_attempt(
+                robot.scene(),
+                &skill,
+                &observation,
+                &robot.world_from_hand_rest(),
+                &grasp,
+                &PlanParams::default(),
+            )
+            .unwrap();
+            let plan = &planned.attempt.plan;
+            let Ok(path) = joint_path(
+                robot.model().arm(),
+                &robot.scene().world_from_robot_base().inverse(),
+                &plan.world_from_hand,
+                robot.home(),
+                &ik_params(robot.home()),
+                ReachTolerance::of(robot.params()),
+            ) else {
+                continue;
+            };
+            reachable += 1;
+            let (s, a) = peak_rates(&robot, &plan.times, &path.q);
+            worst = (worst.0.max(s), worst.1.max(a));
+            robot
+                .safety()
+                .check(&ReachMotion {
+                    times: &plan.times,
+                    arm: &path.q,
+                    start: robot.home(),
+                    world_from_base: robot.scene().world_from_robot_base(),
+                    chain: robot.model().arm(),
+                    lift_height: robot.params().lift_height,
+                })
+                .unwrap_or_else(|e| panic!("{name} {grasp:?}: {e}"));
+        }
+    }
+    println!(
+        "{reachable} reachable reaches: peak speed {:.1} × a joint's URDF limit, peak acceleration {:.0} rad/s²",
+        worst.0, worst.1
+    );
+    assert!(reachable >= 12, "{reachable}");
+}

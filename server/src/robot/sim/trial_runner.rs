@@ -13,12 +13,11 @@ use super::world::{Owner, SimWorld, WorldError};
 use crate::motion::Plan;
 use crate::robot::ik::{IkError, IkParams, solve};
 use crate::robot::interface::{GraspAttempt, RobotError};
-use crate::robot::kinematics::ArmChain;
 use crate::robot::model::RobotModel;
+use crate::robot::reach::{JointPath, ReachTolerance, ik_params, joint_path, unreachable_outcome};
 use crate::robot::reward::{LiftMeasurement, reward};
-use crate::robot::trial::{
-    Abort, Phase, PhaseSpan, ReachTouch, Tracking, TrialOutcome, TrialSample,
-};
+use crate::robot::safety::{ReachMotion, SafetyLimits};
+use crate::robot::trial::{Phase, PhaseSpan, ReverseCheck, Tracking, TrialOutcome, TrialSample};
 use crate::scene::{Scene, SceneInstance};
 
 /// Everything a trial runs on besides the attempt.
@@ -34,100 +33,8 @@ pub struct TrialSetup<'a> {
     pub home: &'a [f64],
     /// Simulation settings.
     pub params: &'a SimParams,
-}
-
-/// The inverse-kinematics settings of every trial: the rest posture as the null-space goal.
-pub fn ik_params(home: &[f64]) -> IkParams {
-    IkParams {
-        posture: Some(home.to_vec()),
-        ..IkParams::default()
-    }
-}
-
-/// A planned sample the arm cannot reach.
-#[derive(Debug, Clone, Copy)]
-pub struct OutOfReach {
-    /// Index of the sample.
-    pub sample: usize,
-    /// Inverse-kinematics position residual there, m.
-    pub position_error: f64,
-}
-
-/// The arm's joint targets for a hand path.
-#[derive(Debug, Clone, PartialEq)]
-pub struct JointPath {
-    /// Joint angles j1..j7 per sample of the hand path, rad.
-    pub q: Vec<Vec<f64>>,
-    /// The largest inverse-kinematics position residual over the samples, m.
-    pub max_residual: f64,
-}
-
-/// Tolerances of [`joint_path`]: the largest position (m) and orientation (rad) residual a
-/// reachable sample may have.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct ReachTolerance {
-    /// Largest position residual, m.
-    pub position: f64,
-    /// Largest orientation residual, rad.
-    pub orientation: f64,
-}
-
-impl ReachTolerance {
-    /// The tolerances `params` sets.
-    pub fn of(params: &SimParams) -> Self {
-        Self {
-            position: params.reach_position_tolerance,
-            orientation: params.reach_orientation_tolerance,
-        }
-    }
-}
-
-/// Joint targets for a world-frame hand path, each solved from the previous.
-pub fn joint_path(
-    chain: &ArmChain,
-    base_from_world: &Isometry3<f64>,
-    world_from_hand: &[Isometry3<f64>],
-    start: &[f64],
-    ik: &IkParams,
-    tolerance: ReachTolerance,
-) -> Result<JointPath, OutOfReach> {
-    let mut q = start.to_vec();
-    let mut path = Vec::with_capacity(world_from_hand.len());
-    let mut max_residual: f64 = 0.0;
-    for (index, pose) in world_from_hand.iter().enumerate() {
-        let target = base_from_world * pose;
-        let (solution, position_error, orientation_error) = match solve(chain, &target, &q, ik) {
-            Ok(s) => {
-                let (p, o) = (s.position_error, s.orientation_error);
-                (s.q, p, o)
-            }
-            Err(IkError::NotConverged {
-                best_q,
-                position_error,
-                orientation_error,
-                ..
-            }) => (best_q, position_error, orientation_error),
-            Err(_) => {
-                return Err(OutOfReach {
-                    sample: index,
-                    position_error: f64::INFINITY,
-                });
-            }
-        };
-        if position_error > tolerance.position || orientation_error > tolerance.orientation {
-            return Err(OutOfReach {
-                sample: index,
-                position_error,
-            });
-        }
-        max_residual = max_residual.max(position_error);
-        q = solution;
-        path.push(q.clone());
-    }
-    Ok(JointPath {
-        q: path,
-        max_residual,
-    })
+    /// What every motion is checked against before the arm moves.
+    pub safety: &'a SafetyLimits,
 }
 
 /// Checks the attempt's plans for what the simulator needs.
@@ -166,7 +73,9 @@ fn check_plan(plan: &Plan, name: &str) -> Result<(), RobotError> {
     Ok(())
 }
 
-/// Runs one trial of `attempt` in a fresh world built from `setup`.
+/// Runs one trial of `attempt` in a fresh world built from `setup`: the reach solved into joint
+/// set-points and checked against the safety limits (a motion that fails is refused with the
+/// reason, nothing moves), then [`run_reach`].
 pub fn run(setup: &TrialSetup<'_>, attempt: &GraspAttempt) -> Result<TrialOutcome, RobotError> {
     let started = Instant::now();
     let plan = &attempt.plan;
@@ -175,12 +84,7 @@ pub fn run(setup: &TrialSetup<'_>, attempt: &GraspAttempt) -> Result<TrialOutcom
         check_plan(p, "unreactive_plan")?;
     }
     let ik = ik_params(setup.home);
-    let reverse = attempt
-        .unreactive_plan
-        .as_ref()
-        .map(|p| reverse_check(setup, p, &ik))
-        .transpose()
-        .map_err(|e: WorldError| RobotError::Backend(e.to_string()))?;
+    let reverse = reverse_check_of(setup, attempt.unreactive_plan.as_ref())?;
     let base_from_world = setup.scene.world_from_robot_base().inverse();
     let reach = match joint_path(
         setup.model.arm(),
@@ -191,12 +95,54 @@ pub fn run(setup: &TrialSetup<'_>, attempt: &GraspAttempt) -> Result<TrialOutcom
         ReachTolerance::of(setup.params),
     ) {
         Ok(path) => path,
-        Err(out) => return Ok(unreachable_outcome(setup.params, out, reverse, started)),
+        Err(out) => {
+            return Ok(unreachable_outcome(
+                setup.params.lift_height,
+                setup.params.sample_period,
+                out,
+                reverse,
+                started,
+            ));
+        }
     };
+    run_reach(setup, plan, &reach, reverse, started)
+}
 
+/// The reverse check of the unreactive plan, when the attempt carries one.
+pub fn reverse_check_of(
+    setup: &TrialSetup<'_>,
+    unreactive: Option<&Plan>,
+) -> Result<Option<ReverseCheck>, RobotError> {
+    let ik = ik_params(setup.home);
+    unreactive
+        .map(|p| reverse_check(setup, p, &ik))
+        .transpose()
+        .map_err(|e: WorldError| RobotError::Backend(e.to_string()))
+}
+
+/// Runs a trial whose reach is given as joint set-points (`reach.q[k]` at `plan.times[k]`,
+/// with `plan`'s finger angles and spread): the safety check, then settle, reach, close, lift,
+/// hold and the measurement. The remote driver enters here with the set-points it received.
+pub fn run_reach(
+    setup: &TrialSetup<'_>,
+    plan: &Plan,
+    reach: &JointPath,
+    reverse: Option<ReverseCheck>,
+    started: Instant,
+) -> Result<TrialOutcome, RobotError> {
+    check_plan(plan, "plan")?;
+    setup.safety.check(&ReachMotion {
+        times: &plan.times,
+        arm: &reach.q,
+        start: setup.home,
+        world_from_base: setup.scene.world_from_robot_base(),
+        chain: setup.model.arm(),
+        lift_height: setup.params.lift_height,
+    })?;
+    let ik = ik_params(setup.home);
     let mut trial = Trial::new(setup, plan)?;
     trial.settle();
-    trial.reach(&reach);
+    trial.reach(reach);
     trial.close();
     let start = trial.lift(&ik)?;
     trial.hold(&start);
@@ -460,7 +406,7 @@ impl<'a> Trial<'a> {
     fn finish(
         self,
         lift: LiftMeasurement,
-        reverse: Option<crate::robot::trial::ReverseCheck>,
+        reverse: Option<ReverseCheck>,
         max_ik_residual: f64,
         started: Instant,
     ) -> TrialOutcome {
@@ -500,35 +446,6 @@ fn hand_touches_target(world: &SimWorld) -> bool {
             _ => false,
         }
     })
-}
-
-/// The outcome of a trial whose reach left the arm's workspace: reward 0, nothing simulated.
-fn unreachable_outcome(
-    params: &SimParams,
-    out: OutOfReach,
-    reverse_check: Option<crate::robot::trial::ReverseCheck>,
-    started: Instant,
-) -> TrialOutcome {
-    TrialOutcome {
-        reward: 0.0,
-        lift: LiftMeasurement::nothing(params.lift_height),
-        abort: Some(Abort::Unreachable {
-            sample: out.sample,
-            position_error: out.position_error,
-        }),
-        stalled: vec![false; 3],
-        clutter_contacts: Vec::new(),
-        reach_touch: ReachTouch::default(),
-        reverse_check,
-        tracking: Tracking::default(),
-        phases: Vec::new(),
-        link_names: Vec::new(),
-        sample_period: params.sample_period,
-        samples: Vec::new(),
-        trial_time: 0.0,
-        wall_time: started.elapsed().as_secs_f64(),
-        steps: 0,
-    }
 }
 
 /// The hand's grip from the close on: fingers still closing follow their targets; a stopped
