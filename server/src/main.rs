@@ -70,6 +70,9 @@ enum Command {
     Grasp(cli::grasp::GraspArgs),
     /// Run a headless grasp session: the learner picks grasps, the simulated robot tries them.
     Run(cli::run::RunArgs),
+    /// Serve the robot driver protocol (server/docs/driver-protocol.md) from the simulator,
+    /// for sessions with `"backend": "remote"`.
+    Driver(cli::driver::DriverArgs),
     /// Print the OpenAPI document of every route (the dashboard's committed copy is
     /// `web/src/api/openapi.json`: `grasplab openapi > web/src/api/openapi.json`).
     Openapi,
@@ -206,6 +209,7 @@ fn main() -> anyhow::Result<()> {
             print!("{}", cli::run::run(&args)?);
             Ok(())
         }
+        Command::Driver(args) => cli::driver::driver(&args),
     }
 }
 

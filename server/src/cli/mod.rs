@@ -4,6 +4,7 @@
 pub mod bench_bandits;
 pub mod bench_grasp;
 pub mod bench_sim;
+pub mod driver;
 pub mod grasp;
 pub mod rerun_sinks;
 pub mod run;
