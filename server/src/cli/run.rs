@@ -100,6 +100,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<String> {
             learner: LearnerOptions::default(),
             use_demonstrations: !args.no_demonstrations,
             demonstration: None,
+            driver: None,
         },
     })?;
     let bar = ProgressBar::new(u64::from(args.trials));

@@ -136,6 +136,7 @@ fn routes() -> OpenApiRouter<AppState> {
         .routes(routes!(sessions::merit))
         .routes(routes!(sessions::upload_grasps))
         .routes(routes!(runs::stop_all_runs))
+        .routes(routes!(runs::estop))
         .routes(routes!(sessions::get_ecvd))
 }
 

@@ -1,4 +1,8 @@
-//! The emergency stop: ask every active background run of every session to stop.
+//! The emergency stop: `stop` to every connected robot driver, and every active background run
+//! of every session asked to stop — `POST /api/robot/estop`, and `POST /api/runs/stop` (the
+//! dashboard's button) which does the same and answers the runs only.
+
+use std::time::Duration;
 
 use axum::Json;
 use axum::extract::State;
@@ -18,30 +22,88 @@ pub struct StoppedRunOut {
     pub run: RunOut,
 }
 
-/// What the emergency stop did.
+/// What the emergency stop did to the runs.
 #[derive(Debug, Serialize, ToSchema)]
 pub struct StopAllOut {
     /// Every run that was active, each now asked to stop after its current trial.
     pub stopped: Vec<StoppedRunOut>,
 }
 
-/// Stop every active run of every session after its current trial (the dashboard's emergency
-/// stop). A single trial started with `POST /api/sessions/{id}/trials` runs to its end.
+/// A robot driver the emergency stop reached.
+#[derive(Debug, Serialize, ToSchema)]
+pub struct StoppedDriverOut {
+    /// The driver's URL, `ws://HOST:PORT`.
+    pub driver: String,
+    /// Milliseconds from the stop's start until the driver's `stopped` answer arrived (an
+    /// upper bound of the time the stop took to reach it); null when it did not answer within
+    /// the wait (250 ms).
+    pub acknowledged_ms: Option<f64>,
+}
+
+/// What `POST /api/robot/estop` did.
+#[derive(Debug, Serialize, ToSchema)]
+pub struct EstopOut {
+    /// Every run that was active, each now asked to stop after its current trial.
+    pub stopped: Vec<StoppedRunOut>,
+    /// Every connected driver, each sent `stop` (its arm stops at once and a trial in progress
+    /// is stored failed).
+    pub drivers: Vec<StoppedDriverOut>,
+    /// How long the whole stop took on the server, ms.
+    pub elapsed_ms: f64,
+}
+
+/// How long the emergency stop waits for the drivers' answers.
+const DRIVER_WAIT: Duration = Duration::from_millis(250);
+
+async fn emergency_stop(state: &AppState) -> Result<EstopOut, ApiError> {
+    let sessions = state.sessions.clone();
+    let stop = tokio::task::spawn_blocking(move || sessions.emergency_stop(DRIVER_WAIT)).await?;
+    let out = EstopOut {
+        stopped: stop
+            .runs
+            .iter()
+            .map(|(session, run)| StoppedRunOut {
+                session: session.to_string(),
+                run: run_out(run),
+            })
+            .collect(),
+        drivers: stop
+            .drivers
+            .iter()
+            .map(|d| StoppedDriverOut {
+                driver: d.url.clone(),
+                acknowledged_ms: d.acknowledged_after.map(|s| s * 1000.0),
+            })
+            .collect(),
+        elapsed_ms: stop.elapsed * 1000.0,
+    };
+    tracing::warn!(
+        runs = out.stopped.len(),
+        drivers = out.drivers.len(),
+        "emergency stop"
+    );
+    Ok(out)
+}
+
+/// The emergency stop (the dashboard's button): as `POST /api/robot/estop`, answering the runs
+/// it reached.
 #[utoipa::path(post, path = "/api/runs/stop", tag = "sessions",
-    responses((status = 200, description = "Every active run asked to stop", body = StopAllOut)))]
+    responses((status = 200, description = "Every driver sent `stop`, every active run asked to stop", body = StopAllOut)))]
 pub async fn stop_all_runs(State(state): State<AppState>) -> Result<Json<StopAllOut>, ApiError> {
-    let mut stopped = Vec::new();
-    for view in state.sessions.list() {
-        let Some(run) = view.active_run else { continue };
-        let session = state.sessions.get(&view.id)?;
-        let run = session.stop_run(&run)?;
-        stopped.push(StoppedRunOut {
-            session: view.id.to_string(),
-            run: run_out(&run),
-        });
-    }
-    tracing::warn!(runs = stopped.len(), "emergency stop");
-    Ok(Json(StopAllOut { stopped }))
+    let out = emergency_stop(&state).await?;
+    Ok(Json(StopAllOut {
+        stopped: out.stopped,
+    }))
+}
+
+/// The emergency stop: `stop` goes to every connected robot driver at once (each stops its arm;
+/// a remote trial in progress is stored failed with the reason and its learner not told), then
+/// every active run of every session is asked to stop after its current trial. A simulated
+/// trial in progress runs to its end. Answers once every driver acknowledged or 250 ms passed.
+#[utoipa::path(post, path = "/api/robot/estop", tag = "sessions",
+    responses((status = 200, description = "Every driver sent `stop`, every active run asked to stop", body = EstopOut)))]
+pub async fn estop(State(state): State<AppState>) -> Result<Json<EstopOut>, ApiError> {
+    Ok(Json(emergency_stop(&state).await?))
 }
 
 #[cfg(test)]

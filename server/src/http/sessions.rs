@@ -47,8 +47,13 @@ pub struct SessionLearnerIn {
 pub struct CreateSessionRequest {
     /// The scene (a shipped or uploaded scene name).
     pub scene: String,
-    /// The robot backend: `sim` (default `sim`).
+    /// The robot backend: `sim` or `remote` (default `sim`).
     pub backend: Option<String>,
+    /// A `remote` session's driver, `ws://HOST:PORT` (`grasplab driver`, or a lab's own; see
+    /// `server/docs/driver-protocol.md`); the server connects at each trial and reconnects when
+    /// the connection was lost. Required for `remote`, refused for `sim`.
+    #[schema(example = "ws://127.0.0.1:9100")]
+    pub driver: Option<String>,
     /// Seed of the trials' object placements and sensor noise, 0 to 2^63 − 1 (default 1).
     pub seed: Option<u64>,
     /// Learner overrides.
@@ -102,6 +107,8 @@ pub struct SessionOut {
     pub scene: String,
     /// The robot backend.
     pub backend: String,
+    /// A `remote` session's driver URL; null for `sim`.
+    pub driver: Option<String>,
     /// The seed.
     pub seed: u64,
     /// The hosted learner (`GET /api/learners/{learner_id}`).
@@ -211,6 +218,10 @@ pub struct TrialOut {
     pub timings: TimingsOut,
     /// Commit time (RFC 3339 UTC).
     pub created_at: String,
+    /// Why the trial failed, when a robot fault interrupted it (the driver lost or silent, an
+    /// error, an emergency stop) or the safety check refused its motion: the learner was not
+    /// told, `reward` is 0 and the measurements false by convention. Null for a trial that ran.
+    pub failure: Option<String>,
 }
 
 /// One trial with its trajectories.
@@ -270,6 +281,7 @@ fn session_out(v: &SessionView) -> SessionOut {
         created_at: v.created_at.clone(),
         scene: v.scene.clone(),
         backend: v.backend.as_str().into(),
+        driver: v.settings.driver.clone(),
         seed: v.seed,
         learner_id: v.learner.to_string(),
         use_demonstrations: v.settings.use_demonstrations,
@@ -327,6 +339,7 @@ fn trial_out(t: &TrialRecord) -> TrialOut {
             trial_time: tm.trial_time,
         },
         created_at: t.created_at.clone(),
+        failure: t.failure.clone(),
     }
 }
 
@@ -343,7 +356,7 @@ pub async fn create_session(
     let backend_name = req.backend.as_deref().unwrap_or("sim");
     let backend = Backend::parse(backend_name).ok_or_else(|| {
         ApiError::invalid(format!(
-            "backend: {backend_name:?} is not a backend (known: \"sim\")"
+            "backend: {backend_name:?} is not a backend (known: \"sim\", \"remote\")"
         ))
     })?;
     let learner = req.learner.unwrap_or_default();
@@ -359,6 +372,7 @@ pub async fn create_session(
             },
             use_demonstrations: req.use_demonstrations.unwrap_or(true),
             demonstration: req.demonstration,
+            driver: req.driver,
         },
     };
     let sessions = state.sessions.clone();
@@ -401,6 +415,8 @@ pub async fn delete_session(
 }
 
 /// Run one trial (ask → observe → plan → execute → tell → commit) and return it once committed.
+/// A trial a robot fault interrupted, or whose motion the safety check refused, is committed
+/// as failed (`failure` says why) and its learner is not told.
 #[utoipa::path(post, path = "/api/sessions/{id}/trials", tag = "sessions",
     params(("id" = String, Path, description = "Session id")),
     responses((status = 201, body = TrialOut), (status = 404, body = ErrorBody),

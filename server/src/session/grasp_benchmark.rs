@@ -394,6 +394,7 @@ fn run_session(
             learner: LearnerOptions::default(),
             use_demonstrations: true,
             demonstration: None,
+            driver: None,
         },
     })?;
     tracing::info!(session = %session.id(), scene = %plan.scene, seed, "bench grasp run started");
@@ -866,6 +867,7 @@ mod tests {
                 trial_time: 4.0,
             },
             created_at: String::new(),
+            failure: None,
         }
     }
 

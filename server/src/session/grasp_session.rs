@@ -20,11 +20,32 @@ use super::trial_record::{
 };
 use crate::lab::{LearnerId, Learners};
 use crate::motion::{GraspSkill, PlanParams};
-use crate::robot::{Robot, SimParams};
+use crate::robot::{Robot, RobotError, SimParams};
 use crate::scene::{DemonstratedGrasp, Oracle, Scene};
 use crate::store::ObservationSource;
 use crate::store::{RunRecord, SessionRecord, Store, TrialRow, now_rfc3339};
 use crate::telemetry::{LearnerFrame, SessionRecording, SessionTrialFrame};
+
+/// What a failed trial's record is made of.
+struct FailedTrial<'a> {
+    n: u32,
+    run: Option<&'a RunId>,
+    seed: u64,
+    grasp: [f64; 6],
+    selection: Selection,
+    uploaded: bool,
+    reason: String,
+    ask_time: f64,
+    started: Instant,
+}
+
+/// The reason to store a trial as failed when `e` is a robot's fault (a lost or misbehaving
+/// driver, a stopped arm, a refused motion, a failed observation or simulator); none when it is
+/// a bug of the caller (an invalid plan) or of planning, which fail the trial uncommitted.
+fn robot_fault(e: &anyhow::Error) -> Option<String> {
+    let robot = e.chain().find_map(|c| c.downcast_ref::<RobotError>())?;
+    (!matches!(robot, RobotError::InvalidPlan(_))).then(|| format!("{e:#}"))
+}
 
 /// A demonstrated grasp sent by a client: object-frame parameters and, if measured, its reward.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -367,13 +388,33 @@ impl GraspSession {
             }
         };
         let ask_time = t.elapsed().as_secs_f64();
-        robot
-            .reset(seed)
-            .map_err(|e| SessionError::Trial(e.to_string()))?;
         let t = Instant::now();
-        let executed =
-            observe_plan_execute(robot, &self.scene, &self.skill, &grasp, &self.plan_params)
-                .map_err(|e| SessionError::Trial(format!("{e:#}")))?;
+        let executed = robot
+            .reset(seed)
+            .map_err(anyhow::Error::from)
+            .and_then(|()| {
+                observe_plan_execute(robot, &self.scene, &self.skill, &grasp, &self.plan_params)
+            });
+        let executed = match executed {
+            Ok(executed) => executed,
+            Err(e) => {
+                let Some(reason) = robot_fault(&e) else {
+                    return Err(SessionError::Trial(format!("{e:#}")));
+                };
+                let failed = FailedTrial {
+                    n,
+                    run,
+                    seed,
+                    grasp,
+                    selection,
+                    uploaded: chosen.is_some(),
+                    reason,
+                    ask_time,
+                    started,
+                };
+                return self.commit_failed(failed);
+            }
+        };
         let pass_time = t.elapsed().as_secs_f64();
         let outcome = &executed.outcome;
         let t = Instant::now();
@@ -421,6 +462,7 @@ impl GraspSession {
                 trial_time: outcome.trial_time,
             },
             created_at: now_rfc3339(),
+            failure: None,
         };
         // The commit's own duration cannot be inside what it commits; it is the tell's.
         record.timings.commit = t.elapsed().as_secs_f64();
@@ -446,6 +488,55 @@ impl GraspSession {
             observations: view.observations.len(),
             best_mean: view.best.map(|(_, mean)| mean),
         });
+        Ok(record)
+    }
+
+    /// Commits a trial a robot fault interrupted (or whose motion was refused) as failed with
+    /// its reason. The learner is not told: a fault says nothing about the grasp.
+    fn commit_failed(&self, f: FailedTrial<'_>) -> Result<TrialRecord, SessionError> {
+        tracing::warn!(session = %self.id, n = f.n, "trial failed: {}", f.reason);
+        let record = TrialRecord {
+            n: f.n,
+            run: f.run.map(|r| r.to_string()),
+            seed: f.seed,
+            grasp: f.grasp,
+            selection: f.selection,
+            uploaded: f.uploaded,
+            reward: 0.0,
+            lifted: false,
+            object_rise: 0.0,
+            held_at_end: false,
+            dropped: false,
+            aborted: false,
+            clutter_contacts: 0,
+            clutter_objects: Vec::new(),
+            reverse_check_hit: None,
+            pose_support: 0.0,
+            observation_seq: -1,
+            timings: Timings {
+                ask: f.ask_time,
+                observe: 0.0,
+                plan: 0.0,
+                execute: 0.0,
+                commit: 0.0,
+                total: f.started.elapsed().as_secs_f64(),
+                trial_time: 0.0,
+            },
+            created_at: now_rfc3339(),
+            failure: Some(f.reason),
+        };
+        self.store.insert_trial(
+            &TrialRow {
+                session_id: self.id.to_string(),
+                n: f.n,
+                run_id: record.run.clone(),
+                reward: record.reward,
+                created_at: record.created_at.clone(),
+                summary: serde_json::to_string(&record).expect("plain data serialises"),
+            },
+            TRAJECTORY_ENCODING,
+            &TrialTrajectories::default().encode(),
+        )?;
         Ok(record)
     }
 
@@ -640,9 +731,17 @@ impl GraspSession {
                 break;
             }
             match self.trial(Some(&id)) {
-                Ok(_) => {
+                Ok(record) => {
                     completed += 1;
                     self.update_run(&id, |r| r.completed = completed);
+                    // A robot fault ends the run: someone must look at the robot first.
+                    if let Some(reason) = record.failure {
+                        end = (
+                            RunState::Failed,
+                            Some(format!("trial {}: {reason}", record.n)),
+                        );
+                        break;
+                    }
                     self.emit(SessionEvent::RunProgress {
                         session: self.id.to_string(),
                         run: id.to_string(),

@@ -17,6 +17,17 @@ use crate::scene::{Scene, SceneLibrary, SceneName};
 use crate::store::{SessionRecord, Store, now_rfc3339};
 use crate::telemetry::{RecordingSinks, SessionRecording};
 
+/// What an emergency stop reached.
+#[derive(Debug, Clone)]
+pub struct EmergencyStop {
+    /// Every run that was active, with `stop_requested` set, by session.
+    pub runs: Vec<(SessionId, super::grasp_session::RunView)>,
+    /// Every connected driver and when its `stopped` came back.
+    pub drivers: Vec<crate::robot::remote::StopReport>,
+    /// How long the whole stop took, s.
+    pub elapsed: f64,
+}
+
 /// Every hosted session.
 pub struct Sessions {
     store: Arc<Store>,
@@ -107,7 +118,12 @@ impl Sessions {
             .map_err(|e| SessionError::Setup(e.to_string()))?;
         let robot = self
             .factory
-            .build(backend, &scene, trial_seed(record.seed, 1))
+            .build(
+                backend,
+                settings.driver.as_deref(),
+                &scene,
+                trial_seed(record.seed, 1),
+            )
             .map_err(|e| SessionError::Setup(e.to_string()))?;
         let parts = SessionParts {
             recording: self.recording(&record, &scene, robot.as_ref()),
@@ -192,6 +208,22 @@ impl Sessions {
                 i64::MAX
             )));
         }
+        match (spec.backend, &spec.settings.driver) {
+            (Backend::Remote, None) => {
+                return Err(SessionError::Invalid(
+                    "driver: a remote session needs its driver's URL, ws://HOST:PORT".into(),
+                ));
+            }
+            (Backend::Sim, Some(_)) => {
+                return Err(SessionError::Invalid(
+                    "driver: only a remote session has a driver".into(),
+                ));
+            }
+            (Backend::Remote, Some(url)) => {
+                crate::robot::remote::check_driver_url(url).map_err(SessionError::Invalid)?
+            }
+            (Backend::Sim, None) => {}
+        }
         let scene = self.scene(&spec.scene)?;
         let skill = self.skill(&scene, &spec.settings).map_err(|e| match e {
             SessionError::Invalid(m) if spec.settings.demonstration.is_none() => {
@@ -201,7 +233,12 @@ impl Sessions {
         })?;
         let robot = self
             .factory
-            .build(spec.backend, &scene, trial_seed(spec.seed, 1))
+            .build(
+                spec.backend,
+                spec.settings.driver.as_deref(),
+                &scene,
+                trial_seed(spec.seed, 1),
+            )
             .map_err(|e| SessionError::Setup(e.to_string()))?;
         let prior = if spec.settings.use_demonstrations {
             let grasps = scene_demonstrated_grasps(&scene)
@@ -272,6 +309,31 @@ impl Sessions {
             .get(id)
             .cloned()
             .ok_or_else(|| SessionError::NotFound(format!("no session with id {:?}", id.as_str())))
+    }
+
+    /// The emergency stop: every active run of every session asked to stop after its current
+    /// trial, and `stop` to every connected driver (each arm stops at once; a remote trial in
+    /// progress fails with the reason). Waits up to `wait` for the drivers' answers.
+    pub fn emergency_stop(&self, wait: std::time::Duration) -> EmergencyStop {
+        let started = std::time::Instant::now();
+        // The runs' stop flags first (microseconds): a run whose trial the driver's stop
+        // interrupts then ends at once instead of starting another.
+        let mut runs = Vec::new();
+        for view in self.list() {
+            let Some(run) = view.active_run else { continue };
+            let Ok(session) = self.get(&view.id) else {
+                continue;
+            };
+            if let Ok(run) = session.stop_run(&run) {
+                runs.push((view.id.clone(), run));
+            }
+        }
+        let drivers = self.factory.emergency_stop("emergency stop", wait);
+        EmergencyStop {
+            runs,
+            drivers,
+            elapsed: started.elapsed().as_secs_f64(),
+        }
     }
 
     /// Every session, oldest first.

@@ -51,6 +51,10 @@ pub struct SessionSettings {
     /// option existed, which reach with the scene's.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub demonstration: Option<String>,
+    /// The driver a `remote` session's robot is behind, `ws://HOST:PORT` (none for `sim`).
+    /// Absent in sessions stored before the remote backend existed.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub driver: Option<String>,
 }
 
 /// A new session: a scene, a backend, a seed and the learner's settings.

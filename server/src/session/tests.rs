@@ -17,6 +17,7 @@ impl RobotFactory for DummyFactory {
     fn build(
         &self,
         _backend: Backend,
+        _driver: Option<&str>,
         scene: &Scene,
         seed: u64,
     ) -> Result<Box<dyn Robot>, RobotError> {
@@ -48,6 +49,7 @@ fn spec(scene: &str) -> SessionSpec {
             learner: LearnerOptions::default(),
             use_demonstrations: true,
             demonstration: None,
+            driver: None,
         },
     }
 }

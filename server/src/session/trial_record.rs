@@ -85,6 +85,11 @@ pub struct TrialRecord {
     pub timings: Timings,
     /// When it was committed, RFC 3339 UTC.
     pub created_at: String,
+    /// Why the trial failed, when a robot fault interrupted it or the safety check refused its
+    /// motion: the learner was not told, and `reward` and the measurements are 0 / false by
+    /// convention. Absent in trials stored before failed trials were kept.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub failure: Option<String>,
 }
 
 /// A hand path: time stamps, palm positions (world, m) and orientations (world, unit
