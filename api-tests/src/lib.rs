@@ -246,6 +246,56 @@ impl Server {
     }
 }
 
+/// A reference driver process (`grasplab driver --sim`), killed when dropped.
+pub struct Driver {
+    child: Child,
+    /// Its URL, `ws://127.0.0.1:PORT`.
+    pub url: String,
+}
+
+impl Driver {
+    /// Starts `grasplab driver --sim --scene SCENE --bind ADDR` and waits for its listening
+    /// line (`ADDR` with port 0 picks a free port).
+    pub fn start(scene: &str, addr: &str) -> Self {
+        let mut child = Command::new(binary())
+            .args(["driver", "--sim", "--scene", scene, "--bind", addr])
+            .env("RUST_LOG", "warn")
+            .stdout(Stdio::piped())
+            .stderr(Stdio::inherit())
+            .spawn()
+            .expect("start grasplab driver");
+        let stdout = child.stdout.take().expect("piped stdout");
+        let mut stdout = BufReader::new(stdout);
+        let mut line = String::new();
+        stdout.read_line(&mut line).expect("read listening line");
+        let url = line
+            .trim()
+            .strip_prefix("grasplab driver listening on ")
+            .unwrap_or_else(|| panic!("unexpected first line {line:?}"))
+            .to_owned();
+        std::thread::spawn(move || std::io::copy(&mut stdout, &mut std::io::sink()));
+        Self { child, url }
+    }
+
+    /// The `HOST:PORT` it listens on.
+    pub fn addr(&self) -> &str {
+        self.url.strip_prefix("ws://").unwrap_or(&self.url)
+    }
+
+    /// Kills the process with SIGKILL and waits for it to end.
+    pub fn kill(mut self) {
+        self.child.kill().expect("kill driver");
+        self.child.wait().expect("reap driver");
+    }
+}
+
+impl Drop for Driver {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
 impl Drop for Server {
     fn drop(&mut self) {
         let _ = self.child.kill();

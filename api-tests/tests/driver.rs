@@ -1,0 +1,264 @@
+//! Black-box tests of the remote backend against the real binaries: a session through the
+//! reference driver (`grasplab driver --sim`) as through the built-in simulator, a driver killed
+//! in the middle of a trial and replaced, a driver that breaks the protocol, and the emergency
+//! stop's latency to the driver.
+
+use std::net::TcpListener;
+use std::time::{Duration, Instant};
+
+use api_tests::{Driver, Server};
+use serde_json::{Value, json};
+use tungstenite::Message;
+
+/// Observations the session's learner holds.
+fn observations(s: &Server, session: &Value) -> usize {
+    let id = session["learner_id"].as_str().unwrap();
+    let (status, l) = s.get(&format!("/api/learners/{id}"));
+    assert_eq!(status, 200, "{l}");
+    l["observations"].as_array().unwrap().len()
+}
+
+fn create(s: &Server, body: Value) -> Value {
+    let (status, session) = s.post("/api/sessions", &body);
+    assert_eq!(status, 201, "{session}");
+    session
+}
+
+fn trial(s: &Server, session: &Value) -> Value {
+    let id = session["id"].as_str().unwrap();
+    let (status, t) = s.post(&format!("/api/sessions/{id}/trials"), &json!({}));
+    assert_eq!(status, 201, "{t}");
+    t
+}
+
+#[test]
+fn a_remote_session_runs_through_the_reference_driver_as_through_the_simulator_and_stops_in_time() {
+    let driver = Driver::start("wooden-box", "127.0.0.1:0");
+    let s = Server::start_temp();
+    let sim = create(&s, json!({"scene": "wooden-box", "seed": 5}));
+    let remote = create(
+        &s,
+        json!({"scene": "wooden-box", "seed": 5, "backend": "remote", "driver": driver.url}),
+    );
+    assert_eq!(
+        (remote["backend"].as_str(), remote["driver"].as_str()),
+        (Some("remote"), Some(driver.url.as_str()))
+    );
+    for n in 1..=2 {
+        let a = trial(&s, &sim);
+        let b = trial(&s, &remote);
+        println!(
+            "trial {n}: sim reward {:.4}, remote reward {:.4} (grasps equal: {})",
+            a["reward"],
+            b["reward"],
+            a["grasp"] == b["grasp"]
+        );
+        assert!(b["failure"].is_null(), "{b}");
+        assert_eq!(
+            b["observation_seq"].as_i64(),
+            Some(a["observation_seq"].as_i64().unwrap())
+        );
+        // The same seed gives the same grasp, placement and observation, so the same reach;
+        // the driver runs it in the same simulator.
+        assert_eq!(a["grasp"], b["grasp"]);
+        let (ra, rb) = (a["reward"].as_f64().unwrap(), b["reward"].as_f64().unwrap());
+        assert!((ra - rb).abs() < 0.02, "sim {ra} against remote {rb}");
+    }
+    let id = remote["id"].as_str().unwrap();
+    let (_, trials) = s.get(&format!("/api/sessions/{id}/trials"));
+    assert_eq!(trials.as_array().map(Vec::len), Some(2), "{trials}");
+    assert_eq!(observations(&s, &remote), observations(&s, &sim));
+
+    // The emergency stop during a run: measured to the driver's answer.
+    let (status, run) = s.post(&format!("/api/sessions/{id}/runs"), &json!({"trials": 50}));
+    assert_eq!(status, 202, "{run}");
+    let told_before = observations(&s, &remote);
+    std::thread::sleep(Duration::from_millis(400));
+    let sent = Instant::now();
+    let (status, stop) = s.post("/api/robot/estop", &json!({}));
+    let round_trip = sent.elapsed().as_secs_f64() * 1000.0;
+    assert_eq!(status, 200, "{stop}");
+    let drivers = stop["drivers"].as_array().unwrap();
+    assert_eq!(drivers.len(), 1, "{stop}");
+    let ack = drivers[0]["acknowledged_ms"]
+        .as_f64()
+        .expect("the driver answered");
+    println!(
+        "e-stop: driver acknowledged after {ack:.2} ms (server side), HTTP round trip {round_trip:.2} ms"
+    );
+    assert!(ack < 100.0, "{ack} ms");
+    assert_eq!(stop["stopped"].as_array().map(Vec::len), Some(1), "{stop}");
+    let run_id = run["id"].as_str().unwrap();
+    let deadline = Instant::now() + Duration::from_secs(30);
+    let run = loop {
+        let (_, r) = s.get(&format!("/api/sessions/{id}/runs/{run_id}"));
+        if r["state"] != "running" {
+            break r;
+        }
+        assert!(Instant::now() < deadline, "{r}");
+        std::thread::sleep(Duration::from_millis(50));
+    };
+    // The trial the stop interrupted is stored failed and was not told to the learner.
+    let (_, trials) = s.get(&format!("/api/sessions/{id}/trials?limit=100"));
+    let last = trials.as_array().unwrap().last().unwrap().clone();
+    println!(
+        "run after the e-stop: {}; last trial failure: {}",
+        run["state"], last["failure"]
+    );
+    assert!(
+        last["failure"]
+            .as_str()
+            .is_some_and(|f| f.contains("emergency stop")),
+        "{last}"
+    );
+    let completed = trials
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|t| t["failure"].is_null())
+        .count();
+    assert_eq!(observations(&s, &remote), told_before + completed - 2);
+}
+
+/// A port nobody listens on now.
+fn free_port() -> u16 {
+    TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port()
+}
+
+#[test]
+fn a_driver_killed_in_a_trial_fails_it_with_a_reason_and_a_new_driver_continues() {
+    let addr = format!("127.0.0.1:{}", free_port());
+    let driver = Driver::start("wooden-box", &addr);
+    let s = Server::start_temp();
+    let session = create(
+        &s,
+        json!({"scene": "wooden-box", "seed": 2, "backend": "remote", "driver": driver.url}),
+    );
+    let first = trial(&s, &session);
+    assert!(first["failure"].is_null(), "{first}");
+    let told = observations(&s, &session);
+    let killer = std::thread::spawn(move || {
+        std::thread::sleep(Duration::from_millis(300));
+        driver.kill();
+    });
+    let failed = trial(&s, &session);
+    killer.join().unwrap();
+    let reason = failed["failure"]
+        .as_str()
+        .unwrap_or_else(|| panic!("{failed}"));
+    println!("trial 2 with the driver killed: {reason}");
+    assert!(reason.contains("driver"), "{reason}");
+    assert_eq!(
+        (failed["n"].as_u64(), failed["reward"].as_f64()),
+        (Some(2), Some(0.0))
+    );
+    assert_eq!(observations(&s, &session), told, "the learner was told");
+
+    // No driver: the next trial fails at once, saying so.
+    let unreachable = trial(&s, &session);
+    assert!(
+        unreachable["failure"]
+            .as_str()
+            .is_some_and(|f| f.contains("cannot reach")),
+        "{unreachable}"
+    );
+    let _driver = Driver::start("wooden-box", &addr);
+    let resumed = trial(&s, &session);
+    assert!(resumed["failure"].is_null(), "{resumed}");
+    assert_eq!(resumed["n"].as_u64(), Some(4));
+    assert_eq!(observations(&s, &session), told + 1);
+}
+
+/// A fake driver: accepts one connection after another and answers each with `script`.
+fn fake_driver(script: fn(&mut tungstenite::WebSocket<std::net::TcpStream>)) -> String {
+    let listener = TcpListener::bind("127.0.0.1:0").unwrap();
+    let url = format!("ws://{}", listener.local_addr().unwrap());
+    std::thread::spawn(move || {
+        for stream in listener.incoming().flatten() {
+            if let Ok(mut ws) = tungstenite::accept(stream) {
+                script(&mut ws);
+            }
+        }
+    });
+    url
+}
+
+/// A hello the server accepts for the scene's PA-10 + Barrett.
+fn good_hello() -> Value {
+    let urdf = std::fs::read_to_string(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenes/robots/pa10-barrett.urdf"),
+    )
+    .unwrap();
+    let joints: Vec<Value> = (1..=7)
+        .map(|j| json!({"name": format!("j{j}"), "lower": -5.0, "upper": 5.0, "velocity": 10.0, "acceleration": 100.0}))
+        .collect();
+    json!({
+        "type": "hello", "protocol": 1, "robot": "pa10-barrett", "urdf": urdf,
+        "arm_joints": joints, "hand_joints": [], "home": [0.0, 0.2847, 0.0, -2.1641, 0.0, -1.2621, 0.0],
+        "setpoint_rate": 100.0, "heartbeat_period": 0.1, "watchdog_timeout": 0.5, "lift_height": 0.12
+    })
+}
+
+#[test]
+fn a_driver_that_breaks_the_protocol_fails_the_trial_with_a_clear_reason_and_tells_nothing() {
+    let s = Server::start_temp();
+    let wrong_version = fake_driver(|ws| {
+        let mut hello = good_hello();
+        hello["protocol"] = json!(99);
+        let _ = ws.send(Message::text(hello.to_string()));
+        let _ = ws.read();
+    });
+    let garbage = fake_driver(|ws| {
+        let _ = ws.send(Message::text(good_hello().to_string()));
+        // Answer the reset, then garbage instead of an observation.
+        while let Ok(m) = ws.read() {
+            if let Message::Text(t) = m {
+                let v: Value = serde_json::from_str(t.as_str()).unwrap();
+                match v["type"].as_str() {
+                    Some("reset") => {
+                        let ready = json!({"type": "ready", "seed": v["seed"]});
+                        let _ = ws.send(Message::text(ready.to_string()));
+                    }
+                    Some("observe") => {
+                        let _ = ws.send(Message::text("{\"type\": \"observation\", \"oops"));
+                    }
+                    _ => {}
+                }
+            }
+        }
+    });
+    let not_json_hello = fake_driver(|ws| {
+        let _ = ws.send(Message::text("hello?"));
+        let _ = ws.read();
+    });
+    for (url, expected) in [
+        (wrong_version, "protocol version 99"),
+        (garbage, "broke the protocol"),
+        (not_json_hello, "not a message of the driver protocol"),
+    ] {
+        let session = create(
+            &s,
+            json!({"scene": "wooden-box", "backend": "remote", "driver": url}),
+        );
+        let told = observations(&s, &session);
+        let t = trial(&s, &session);
+        let reason = t["failure"].as_str().unwrap_or_else(|| panic!("{t}"));
+        println!("{url}: {reason}");
+        assert!(reason.contains(expected), "{reason:?} lacks {expected:?}");
+        assert_eq!(observations(&s, &session), told, "the learner was told");
+    }
+    // A remote session without a driver, or a sim one with one, is refused at creation.
+    for body in [
+        json!({"scene": "wooden-box", "backend": "remote"}),
+        json!({"scene": "wooden-box", "backend": "remote", "driver": "http://x:1"}),
+        json!({"scene": "wooden-box", "driver": "ws://127.0.0.1:1"}),
+    ] {
+        let (status, e) = s.post("/api/sessions", &body);
+        assert_eq!(status, 422, "{body}: {e}");
+        assert!(e["message"].as_str().unwrap().contains("driver"), "{e}");
+    }
+}
