@@ -66,7 +66,11 @@ fn a_remote_session_runs_through_the_reference_driver_as_through_the_simulator_a
     }
     let id = remote["id"].as_str().unwrap();
     let (_, trials) = s.get(&format!("/api/sessions/{id}/trials"));
-    assert_eq!(trials.as_array().map(Vec::len), Some(2), "{trials}");
+    assert_eq!(
+        trials["trials"].as_array().map(Vec::len),
+        Some(2),
+        "{trials}"
+    );
     assert_eq!(observations(&s, &remote), observations(&s, &sim));
 
     // The emergency stop during a run: measured to the driver's answer.
@@ -100,7 +104,8 @@ fn a_remote_session_runs_through_the_reference_driver_as_through_the_simulator_a
     };
     // The trial the stop interrupted is stored failed and was not told to the learner.
     let (_, trials) = s.get(&format!("/api/sessions/{id}/trials?limit=100"));
-    let last = trials.as_array().unwrap().last().unwrap().clone();
+    let trials = trials["trials"].as_array().unwrap();
+    let last = trials.last().unwrap().clone();
     println!(
         "run after the e-stop: {}; last trial failure: {}",
         run["state"], last["failure"]
@@ -111,12 +116,7 @@ fn a_remote_session_runs_through_the_reference_driver_as_through_the_simulator_a
             .is_some_and(|f| f.contains("emergency stop")),
         "{last}"
     );
-    let completed = trials
-        .as_array()
-        .unwrap()
-        .iter()
-        .filter(|t| t["failure"].is_null())
-        .count();
+    let completed = trials.iter().filter(|t| t["failure"].is_null()).count();
     assert_eq!(observations(&s, &remote), told_before + completed - 2);
 }
 

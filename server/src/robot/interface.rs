@@ -64,11 +64,19 @@ pub enum RobotError {
     Backend(String),
     /// The safety check refused the motion before anything moved.
     #[error("motion refused: {0}")]
-    Refused(#[from] super::safety::SafetyViolation),
+    Refused(super::safety::SafetyViolation),
     /// The trial was interrupted: the driver went silent or away, reported an error, sent
     /// something the protocol does not allow, or the arm was stopped.
     #[error("trial interrupted: {0}")]
     Fault(String),
+}
+
+// Not `#[from]`: that would make the violation the error's source too, and every report of the
+// chain (`{:#}`) would repeat it.
+impl From<super::safety::SafetyViolation> for RobotError {
+    fn from(v: super::safety::SafetyViolation) -> Self {
+        RobotError::Refused(v)
+    }
 }
 
 /// A robot that grasps: simulated, dummy or real. Methods take `&self` so one robot can be
