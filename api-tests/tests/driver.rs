@@ -1,6 +1,6 @@
 //! Black-box tests of the remote backend against the real binaries: a session through the
 //! reference driver (`grasplab driver --sim`) as through the built-in simulator, a driver killed
-//! in the middle of a trial and replaced, a driver that breaks the protocol, and the emergency
+//! in the middle of a trial and replaced, drivers that break the protocol or go silent, and the emergency
 //! stop's latency to the driver.
 
 use std::net::TcpListener;
@@ -231,6 +231,23 @@ fn a_driver_that_breaks_the_protocol_fails_the_trial_with_a_clear_reason_and_tel
             }
         }
     });
+    // Answers the reset, then goes silent at the observation: no heartbeat, no answer.
+    let silent = fake_driver(|ws| {
+        let _ = ws.send(Message::text(good_hello().to_string()));
+        while let Ok(m) = ws.read() {
+            if let Message::Text(t) = m {
+                let v: Value = serde_json::from_str(t.as_str()).unwrap();
+                match v["type"].as_str() {
+                    Some("reset") => {
+                        let ready = json!({"type": "ready", "seed": v["seed"]});
+                        let _ = ws.send(Message::text(ready.to_string()));
+                    }
+                    Some("observe") => std::thread::sleep(Duration::from_secs(3)),
+                    _ => {}
+                }
+            }
+        }
+    });
     let not_json_hello = fake_driver(|ws| {
         let _ = ws.send(Message::text("hello?"));
         let _ = ws.read();
@@ -238,6 +255,7 @@ fn a_driver_that_breaks_the_protocol_fails_the_trial_with_a_clear_reason_and_tel
     for (url, expected) in [
         (wrong_version, "protocol version 99"),
         (garbage, "broke the protocol"),
+        (silent, "went silent"),
         (not_json_hello, "not a message of the driver protocol"),
     ] {
         let session = create(
