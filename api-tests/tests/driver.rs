@@ -1,7 +1,7 @@
 //! Black-box tests of the remote backend against the real binaries: a session through the
 //! reference driver (`grasplab driver --sim`) as through the built-in simulator, a driver killed
-//! in the middle of a trial and replaced, drivers that break the protocol or go silent, and the emergency
-//! stop's latency to the driver.
+//! in the middle of a trial and replaced, drivers that break the protocol or go silent, and the
+//! emergency stop's latency to the driver.
 
 use std::net::TcpListener;
 use std::time::{Duration, Instant};
