@@ -144,7 +144,7 @@ fn ecvd_clouds_are_served_as_json_and_ply_and_accepted_back() {
     assert_eq!(status, 422);
     assert!(err["message"].as_str().unwrap().contains("vertex"), "{err}");
     let (status, _) = get(&server, "/api/scenes/wooden-box-clutter/ecvd?camera=top");
-    assert_eq!(status, 422);
+    assert_eq!(status, 404, "a camera the scene lacks is not found");
     let (status, _) = get(&server, "/api/scenes/no-such-scene/ecvd");
     assert_eq!(status, 404);
 }

@@ -32,8 +32,9 @@ impl From<DemonstrationLabError> for ApiError {
     }
 }
 
-/// The multipart form of an upload.
-#[derive(ToSchema)]
+/// The multipart form of an upload: one part, `file`.
+#[derive(ToSchema, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
 #[allow(dead_code)]
 pub struct DemonstrationUpload {
     /// The demonstration file; its name's extension (.csv, .json, .c3d) gives the format.
@@ -174,27 +175,32 @@ fn summary(v: &DemonstrationView) -> DemonstrationSummary {
 #[utoipa::path(post, path = "/api/demonstrations", tag = "motion",
     request_body(content = DemonstrationUpload, content_type = "multipart/form-data"),
     responses((status = 201, description = "Stored and learned", body = DemonstrationSummary),
-              (status = 400, description = "No file part", body = ErrorBody),
-              (status = 415, description = "Unknown file type", body = ErrorBody),
+              (status = 400, description = "No file part, or a form that cannot be read", body = ErrorBody),
+              (status = 415, description = "Not a multipart form, or a file type other than .csv, .json, .c3d", body = ErrorBody),
               (status = 422, description = "The file is broken (names line, column, field)", body = ErrorBody)))]
 pub async fn upload_demonstration(
     State(state): State<AppState>,
+    headers: axum::http::HeaderMap,
     multipart: Result<Multipart, MultipartRejection>,
 ) -> Result<(StatusCode, Json<DemonstrationSummary>), ApiError> {
-    let mut multipart =
-        multipart.map_err(|r| ApiError::new(r.status(), "not_multipart", r.body_text()))?;
+    let mut multipart = multipart.map_err(|r| {
+        let form = headers
+            .get(axum::http::header::CONTENT_TYPE)
+            .and_then(|v| v.to_str().ok())
+            .is_some_and(|v| v.starts_with("multipart/form-data"));
+        // A form without its boundary is malformed; anything else is another media type.
+        let status = if form {
+            StatusCode::BAD_REQUEST
+        } else {
+            StatusCode::UNSUPPORTED_MEDIA_TYPE
+        };
+        ApiError::new(status, "not_multipart", r.body_text())
+    })?;
     let mut file = None;
-    while let Some(field) = multipart
-        .next_field()
-        .await
-        .map_err(|e| ApiError::new(e.status(), "unreadable_body", e.body_text()))?
-    {
+    while let Some(field) = multipart.next_field().await.map_err(multipart_error)? {
         if field.name() == Some("file") {
             let name = field.file_name().unwrap_or("").to_owned();
-            let bytes = field
-                .bytes()
-                .await
-                .map_err(|e| ApiError::new(e.status(), "unreadable_body", e.body_text()))?;
+            let bytes = field.bytes().await.map_err(multipart_error)?;
             file = Some((name, bytes.to_vec()));
         }
     }
@@ -206,6 +212,14 @@ pub async fn upload_demonstration(
     Ok((StatusCode::CREATED, Json(summary(&view))))
 }
 
+/// A part that cannot be read: cut off at the body limit (413 naming it) or malformed (400).
+fn multipart_error(e: axum::extract::multipart::MultipartError) -> ApiError {
+    match e.status() {
+        StatusCode::PAYLOAD_TOO_LARGE => super::json::too_large(),
+        _ => ApiError::bad_request("unreadable_body", e.body_text()),
+    }
+}
+
 /// Every demonstration, oldest first.
 #[utoipa::path(get, path = "/api/demonstrations", tag = "motion",
     responses((status = 200, body = Vec<DemonstrationSummary>)))]
@@ -215,7 +229,7 @@ pub async fn list_demonstrations(State(state): State<AppState>) -> Json<Vec<Demo
 
 /// One demonstration with its DMP weights and reproduced trajectory.
 #[utoipa::path(get, path = "/api/demonstrations/{id}", tag = "motion",
-    params(("id" = String, Path, description = "Demonstration id")),
+    params(("id" = String, Path, description = "Demonstration id", pattern = "^[A-Za-z0-9_-]{1,64}$")),
     responses((status = 200, body = DemonstrationDetail), (status = 404, body = ErrorBody)))]
 pub async fn get_demonstration(
     State(state): State<AppState>,

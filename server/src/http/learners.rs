@@ -2,7 +2,7 @@
 
 use super::AppState;
 use super::error::{ApiError, ErrorBody};
-use super::json::{ApiJson, ApiQuery};
+use super::json::{ApiJson, ApiQuery, OptionalJson, is_decimal, is_index, strict_list};
 use crate::lab::{CreateLearner, LearnerId, LearnerView};
 use crate::learner::{Landscape, Observation, Suggestion};
 use axum::Json;
@@ -19,12 +19,17 @@ const MAX_CANDIDATES: usize = 10;
 #[serde(deny_unknown_fields)]
 pub struct CreateLearnerRequest {
     /// One `[lo, hi]` per dimension, lo < hi.
+    #[schema(schema_with = super::openapi::bounds_schema)]
     pub bounds: Vec<[f64; 2]>,
-    /// Prior standard deviation σ_a of the reward (default 0.75).
+    /// Prior standard deviation σ_a of the reward, in [1e-6, 1e6] (default 0.75).
+    #[schema(minimum = 1e-6, maximum = 1e6)]
     pub signal_std: Option<f64>,
-    /// Observation noise standard deviation σ_s (default 0.1).
+    /// Observation noise standard deviation σ_s, in [1e-4, 1e6] (default 0.1).
+    #[schema(minimum = 1e-4, maximum = 1e6)]
     pub noise_std: Option<f64>,
-    /// Kernel width per dimension, in that dimension's units (default 15 % of its range).
+    /// Kernel width per dimension, in that dimension's units, each in [1e-9, 1e9]; as many as
+    /// `bounds` has (default 15 % of each range).
+    #[schema(schema_with = super::openapi::kernel_widths_schema)]
     pub kernel_widths: Option<Vec<f64>>,
     /// Prior observations, e.g. demonstrated grasps with their rewards.
     pub initial: Option<Vec<ObservationIn>>,
@@ -37,8 +42,10 @@ pub struct CreateLearnerRequest {
 #[serde(deny_unknown_fields)]
 pub struct ObservationIn {
     /// The action, one value per dimension, inside the bounds.
+    #[schema(min_items = 1)]
     pub x: Vec<f64>,
     /// The reward, in [0, 1].
+    #[schema(minimum = 0.0, maximum = 1.0)]
     pub reward: f64,
 }
 
@@ -161,9 +168,11 @@ pub struct AskResponse {
 #[derive(Debug, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct TellRequest {
-    /// The action tried, inside the bounds.
+    /// The action tried, one value per dimension, inside the bounds.
+    #[schema(min_items = 1)]
     pub x: Vec<f64>,
     /// Its reward, in [0, 1].
+    #[schema(minimum = 0.0, maximum = 1.0)]
     pub reward: f64,
 }
 
@@ -171,11 +180,18 @@ pub struct TellRequest {
 #[derive(Debug, Deserialize, utoipa::IntoParams)]
 #[into_params(parameter_in = Query)]
 pub struct MeritQuery {
-    /// One or two comma-separated dimension indices (default `0,1`, or `0` in 1-D).
+    /// One or two different comma-separated dimension indices below the learner's dimension
+    /// (default `0,1`, or `0` in 1-D).
+    #[param(pattern = "^[0-9]{1,4}(,[0-9]{1,4})?$")]
     pub dims: Option<String>,
     /// Grid points per axis, 2 to 256 (default 64).
+    #[param(minimum = 2, maximum = 256)]
     pub resolution: Option<usize>,
-    /// Comma-separated point the slice goes through (default: the best observation).
+    /// Comma-separated point the slice goes through, one number per dimension, inside the
+    /// bounds (default: the best observation).
+    #[param(
+        pattern = "^-?[0-9]+(\\.[0-9]+)?([eE][-+]?[0-9]+)?(,-?[0-9]+(\\.[0-9]+)?([eE][-+]?[0-9]+)?)*$"
+    )]
     pub at: Option<String>,
 }
 
@@ -281,14 +297,19 @@ fn ask_response(s: Suggestion, observation_count: usize, elapsed_ms: f64) -> Ask
     }
 }
 
-fn parse_list<T: std::str::FromStr>(field: &str, text: &str) -> Result<Vec<T>, ApiError> {
-    text.split(',')
+/// The numbers of a comma-separated query list whose items all pass `item` (which admits only
+/// what `T` parses).
+fn parse_list<T: std::str::FromStr>(
+    field: &str,
+    text: &str,
+    item: fn(&str) -> bool,
+    what: &str,
+) -> Result<Vec<T>, ApiError> {
+    strict_list(field, text, item, what)?
+        .into_iter()
         .map(|p| {
-            p.trim().parse::<T>().map_err(|_| {
-                ApiError::bad_request(
-                    "invalid_query",
-                    format!("{field}: {p:?} is not a valid number"),
-                )
+            p.parse::<T>().map_err(|_| {
+                ApiError::bad_request("invalid_query", format!("{field}: {p:?} is not {what}"))
             })
         })
         .collect()
@@ -298,7 +319,9 @@ fn parse_list<T: std::str::FromStr>(field: &str, text: &str) -> Result<Vec<T>, A
 #[utoipa::path(post, path = "/api/learners", tag = "learners", request_body = CreateLearnerRequest,
     responses((status = 201, description = "Created", body = LearnerSummary),
               (status = 400, description = "Unreadable body", body = ErrorBody),
-              (status = 422, description = "A value is not acceptable", body = ErrorBody)))]
+              (status = 422, description = "A value is not acceptable (also: lo < hi in every \
+               bound, `kernel_widths` and every `initial` x as long as `bounds`, every x inside \
+               the bounds); nothing is stored", body = ErrorBody)))]
 pub async fn create_learner(
     State(state): State<AppState>,
     ApiJson(req): ApiJson<CreateLearnerRequest>,
@@ -334,7 +357,7 @@ pub async fn list_learners(State(state): State<AppState>) -> Json<Vec<LearnerSum
 
 /// One learner with its observations.
 #[utoipa::path(get, path = "/api/learners/{id}", tag = "learners",
-    params(("id" = String, Path, description = "Learner id")),
+    params(("id" = String, Path, description = "Learner id", pattern = "^[A-Za-z0-9_-]{1,64}$")),
     responses((status = 200, body = LearnerDetail), (status = 404, body = ErrorBody)))]
 pub async fn get_learner(
     State(state): State<AppState>,
@@ -346,11 +369,12 @@ pub async fn get_learner(
 
 /// Delete a learner and its observations.
 #[utoipa::path(delete, path = "/api/learners/{id}", tag = "learners",
-    params(("id" = String, Path, description = "Learner id")),
+    params(("id" = String, Path, description = "Learner id", pattern = "^[A-Za-z0-9_-]{1,64}$")),
     responses((status = 204, description = "Deleted"), (status = 404, body = ErrorBody)))]
 pub async fn delete_learner(
     State(state): State<AppState>,
     Path(id): Path<String>,
+    _: super::json::IgnoredBody,
 ) -> Result<StatusCode, ApiError> {
     let id = LearnerId::parse(&id)?;
     let learners = state.learners.clone();
@@ -360,20 +384,15 @@ pub async fn delete_learner(
 
 /// Ask for the next action: the best local maximum of μ + σ.
 #[utoipa::path(post, path = "/api/learners/{id}/ask", tag = "learners",
-    params(("id" = String, Path, description = "Learner id")),
-    request_body = AskRequest,
+    params(("id" = String, Path, description = "Learner id", pattern = "^[A-Za-z0-9_-]{1,64}$")),
+    request_body(content = AskRequest, description = "Optional: `{}` or no body at all"),
     responses((status = 200, body = AskResponse), (status = 404, body = ErrorBody)))]
 pub async fn ask(
     State(state): State<AppState>,
     Path(id): Path<String>,
-    body: axum::body::Bytes,
+    OptionalJson(_options): OptionalJson<AskRequest>,
 ) -> Result<Json<AskResponse>, ApiError> {
     let id = LearnerId::parse(&id)?;
-    // An empty body is accepted as `{}`.
-    if !body.iter().all(u8::is_ascii_whitespace) {
-        serde_json::from_slice::<AskRequest>(&body)
-            .map_err(|e| ApiError::bad_request("malformed_json", format!("ask body: {e}")))?;
-    }
     let learners = state.learners.clone();
     let (s, n, ms) = tokio::task::spawn_blocking(move || {
         let t0 = std::time::Instant::now();
@@ -387,10 +406,11 @@ pub async fn ask(
 
 /// Tell the reward of a tried action. The observation is committed before the answer.
 #[utoipa::path(post, path = "/api/learners/{id}/tell", tag = "learners",
-    params(("id" = String, Path, description = "Learner id")),
+    params(("id" = String, Path, description = "Learner id", pattern = "^[A-Za-z0-9_-]{1,64}$")),
     request_body = TellRequest,
     responses((status = 200, body = LearnerSummary), (status = 404, body = ErrorBody),
-              (status = 422, body = ErrorBody)))]
+              (status = 422, description = "x has another length than the bounds or lies outside \
+               them, or the reward is outside [0, 1]; nothing is stored", body = ErrorBody)))]
 pub async fn tell(
     State(state): State<AppState>,
     Path(id): Path<String>,
@@ -405,7 +425,7 @@ pub async fn tell(
 
 /// μ, σ and M on a 1-D or 2-D slice, for plotting the merit landscape.
 #[utoipa::path(get, path = "/api/learners/{id}/merit", tag = "learners",
-    params(("id" = String, Path, description = "Learner id"), MeritQuery),
+    params(("id" = String, Path, description = "Learner id", pattern = "^[A-Za-z0-9_-]{1,64}$"), MeritQuery),
     responses((status = 200, body = MeritSlice), (status = 404, body = ErrorBody),
               (status = 422, body = ErrorBody)))]
 pub async fn merit(
@@ -425,13 +445,13 @@ pub(super) async fn merit_slice(
 ) -> Result<Json<MeritSlice>, ApiError> {
     let dim = state.learners.view(&id)?.record.bounds.dim();
     let dims = match &q.dims {
-        Some(text) => parse_list::<usize>("dims", text)?,
+        Some(text) => parse_list::<usize>("dims", text, is_index, "a dimension index")?,
         None if dim == 1 => vec![0],
         None => vec![0, 1],
     };
     let at =
         q.at.as_deref()
-            .map(|t| parse_list::<f64>("at", t))
+            .map(|t| parse_list::<f64>("at", t, is_decimal, "a decimal number"))
             .transpose()?;
     let resolution = q.resolution.unwrap_or(64);
     let learners = state.learners.clone();

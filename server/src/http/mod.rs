@@ -11,6 +11,7 @@ mod health;
 mod json;
 mod learners;
 mod motions;
+mod openapi;
 mod runs;
 mod scenes;
 mod sessions;
@@ -141,7 +142,15 @@ fn routes() -> OpenApiRouter<AppState> {
 
 /// The OpenAPI document of every route.
 pub fn openapi() -> utoipa::openapi::OpenApi {
-    routes().split_for_parts().1
+    exact(routes().split_for_parts().1)
+}
+
+/// `api` with what the annotations leave out: the error answers every route gives by its
+/// shape, and the bodies a route may go without.
+fn exact(mut api: utoipa::openapi::OpenApi) -> utoipa::openapi::OpenApi {
+    openapi::complete(&mut api);
+    openapi::make_body_optional(&mut api, "/api/learners/{id}/ask");
+    api
 }
 
 /// Answers 413 at once to a request whose declared length exceeds the limit, instead of
@@ -171,7 +180,7 @@ async fn refuse_oversized(
 pub fn app(state: AppState) -> Router {
     let access = state.access.clone();
     let (router, api) = routes().split_for_parts();
-    let api = Arc::new(api);
+    let api = Arc::new(exact(api));
     let router = router
         .merge(viewer::routes())
         .route(

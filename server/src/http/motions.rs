@@ -19,8 +19,11 @@ use utoipa::ToSchema;
 #[serde(deny_unknown_fields)]
 pub struct PoseIn {
     /// Palm centre, m.
+    #[schema(min_items = 3, max_items = 3)]
     pub position: [f64; 3],
-    /// world_from_hand as `[w, x, y, z]` (normalised on read); hand z is the approach direction.
+    /// world_from_hand as `[w, x, y, z]` (normalised on read, so not all zero); hand z is the
+    /// approach direction.
+    #[schema(min_items = 4, max_items = 4)]
     pub orientation: [f64; 4],
 }
 
@@ -29,8 +32,10 @@ pub struct PoseIn {
 #[serde(deny_unknown_fields)]
 pub struct EcvdIn {
     /// Centre of the edge segment, m.
+    #[schema(min_items = 3, max_items = 3)]
     pub position: [f64; 3],
     /// Direction of the edge (any non-zero length).
+    #[schema(min_items = 3, max_items = 3)]
     pub direction: [f64; 3],
 }
 
@@ -39,14 +44,19 @@ pub struct EcvdIn {
 #[serde(deny_unknown_fields)]
 pub struct PlanParamsIn {
     /// η of the amplitude rule of the approach axis and fingers, in [0, 1] (default 0.25).
+    #[schema(minimum = 0.0, maximum = 1.0)]
     pub eta: Option<f64>,
-    /// η for the sideways axes; absent = the standard rule a = g − y0.
+    /// η for the sideways axes, in [0, 1]; absent = the standard rule a = g − y0.
+    #[schema(minimum = 0.0, maximum = 1.0)]
     pub lateral_eta: Option<f64>,
-    /// Duration τ, s (default: the demonstration's).
+    /// Duration τ, s, in (0.05, 60) (default: the demonstration's).
+    #[schema(exclusive_minimum = 0.05, exclusive_maximum = 60.0)]
     pub duration: Option<f64>,
     /// Integration step, s, in (0, 0.05] (default 0.01).
+    #[schema(exclusive_minimum = 0.0, maximum = 0.05)]
     pub dt: Option<f64>,
     /// Plan length in units of τ, in [1, 5] (default 1.5).
+    #[schema(minimum = 1.0, maximum = 5.0)]
     pub horizon: Option<f64>,
     /// Spread angle of the hand, rad (default 0).
     pub spread: Option<f64>,
@@ -62,7 +72,8 @@ pub struct PlanParamsIn {
 #[derive(Debug, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct PlanMotionRequest {
-    /// Id of the demonstration whose skill to use.
+    /// Id of the demonstration whose skill to use (unknown: 404).
+    #[schema(pattern = "^[A-Za-z0-9_-]{1,64}$")]
     pub demonstration: String,
     /// The hand pose at the start.
     pub start: PoseIn,
@@ -124,7 +135,8 @@ fn eta_rule(eta: f64, field: &str) -> Result<AmplitudeRule, ApiError> {
     responses((status = 200, body = PlanMotionResponse),
               (status = 400, description = "Unreadable body", body = ErrorBody),
               (status = 404, description = "Unknown demonstration", body = ErrorBody),
-              (status = 422, description = "A value is not acceptable", body = ErrorBody)))]
+              (status = 422, description = "A value is not acceptable (also: a zero quaternion, \
+               a zero edge direction, finger lists of another length than the hand's fingers)", body = ErrorBody)))]
 pub async fn plan_motion(
     State(state): State<AppState>,
     ApiJson(req): ApiJson<PlanMotionRequest>,

@@ -29,7 +29,10 @@ pub struct StopAllOut {
 /// stop). A single trial started with `POST /api/sessions/{id}/trials` runs to its end.
 #[utoipa::path(post, path = "/api/runs/stop", tag = "sessions",
     responses((status = 200, description = "Every active run asked to stop", body = StopAllOut)))]
-pub async fn stop_all_runs(State(state): State<AppState>) -> Result<Json<StopAllOut>, ApiError> {
+pub async fn stop_all_runs(
+    State(state): State<AppState>,
+    _: super::json::IgnoredBody,
+) -> Result<Json<StopAllOut>, ApiError> {
     let mut stopped = Vec::new();
     for view in state.sessions.list() {
         let Some(run) = view.active_run else { continue };

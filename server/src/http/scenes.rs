@@ -39,6 +39,31 @@ fn scene_name(field: &str, name: &str) -> Result<SceneName, ApiError> {
     SceneName::new(name).map_err(|e| ApiError::invalid(format!("{field}: {e}")))
 }
 
+/// A camera the scene does not have is not found, like an unknown scene: the query names a
+/// part of the scene that does not exist.
+pub(super) fn camera_error(camera: &str, e: crate::perception::ExtractError) -> ApiError {
+    ApiError::new(
+        StatusCode::NOT_FOUND,
+        "not_found",
+        format!("camera: {camera:?}: {e}"),
+    )
+}
+
+/// The formats of an ECVD download (the schema of `format=`; the handler reads the text).
+#[derive(Debug, ToSchema)]
+#[allow(dead_code)]
+pub enum EcvdFormat {
+    /// JSON ([`CloudOut`]), the default.
+    #[schema(rename = "json")]
+    Json,
+    /// Binary little-endian PLY.
+    #[schema(rename = "ply")]
+    Ply,
+    /// ASCII PLY.
+    #[schema(rename = "ply-ascii")]
+    PlyAscii,
+}
+
 /// One scene of the list.
 #[derive(Debug, Serialize, ToSchema)]
 pub struct SceneListItem {
@@ -139,7 +164,7 @@ pub async fn list_scenes(
 
 /// One scene with its geometry.
 #[utoipa::path(get, path = "/api/scenes/{name}", tag = "scenes",
-    params(("name" = String, Path, description = "Scene name, [a-z0-9-]{1,64}")),
+    params(("name" = String, Path, description = "Scene name, [a-z0-9-]{1,64}", pattern = "^[a-z0-9-]{1,64}$")),
     responses((status = 200, body = SceneDetail), (status = 404, body = ErrorBody),
               (status = 422, description = "Bad name, or the stored scene does not validate", body = ErrorBody)))]
 pub async fn get_scene(
@@ -158,8 +183,10 @@ pub async fn get_scene(
 #[serde(deny_unknown_fields)]
 pub struct CreateSceneRequest {
     /// Name of the new scene, `[a-z0-9-]{1,64}`, not yet taken.
+    #[schema(pattern = "^[a-z0-9-]{1,64}$")]
     pub name: String,
-    /// The scene file (TOML, format in scenes/README.md).
+    /// The scene file (TOML, format in scenes/README.md); one that does not validate is
+    /// refused with 422 naming the field.
     pub toml: String,
 }
 
@@ -185,11 +212,14 @@ pub async fn create_scene(
 #[into_params(parameter_in = Query)]
 #[serde(deny_unknown_fields)]
 pub struct EcvdQuery {
-    /// Camera name (default: the scene's first camera).
+    /// Camera name, one of the scene's `cameras` (default: the scene's first camera); another
+    /// is not found.
     pub camera: Option<String>,
     /// Seed of the placement and the noise (default 0).
+    #[param(minimum = 0, maximum = 18446744073709551615_u64)]
     pub seed: Option<u64>,
     /// `json` (default), `ply` (binary little-endian) or `ply-ascii`.
+    #[param(inline, value_type = Option<EcvdFormat>)]
     pub format: Option<String>,
 }
 
@@ -216,8 +246,9 @@ fn cloud_out(cloud: &EcvdCloud) -> Result<CloudOut, ApiError> {
 
 /// The ECVD cloud a camera reports of the scene placed with `seed`, in the world frame.
 #[utoipa::path(get, path = "/api/scenes/{name}/ecvd", tag = "scenes",
-    params(("name" = String, Path, description = "Scene name"), EcvdQuery),
-    responses((status = 200, description = "The cloud as JSON, or as a PLY file (application/octet-stream) with format=ply or ply-ascii", body = CloudOut),
+    params(("name" = String, Path, description = "Scene name", pattern = "^[a-z0-9-]{1,64}$"), EcvdQuery),
+    responses((status = 200, description = "The cloud as JSON, or as a PLY file with format=ply or ply-ascii",
+               content((CloudOut = "application/json"), (PlyFile = "application/octet-stream"))),
               (status = 404, body = ErrorBody), (status = 422, body = ErrorBody)))]
 pub async fn get_ecvd(
     State(state): State<AppState>,
@@ -234,7 +265,7 @@ pub async fn get_ecvd(
             Some(c) => c,
             None => scene.cameras()[0].name().to_owned(),
         };
-        extract(&scene, &camera, seed).map_err(|e| ApiError::invalid(format!("camera: {e}")))
+        extract(&scene, &camera, seed).map_err(|e| camera_error(&camera, e))
     })
     .await??;
     cloud_response(&cloud, format, seed)
@@ -270,6 +301,12 @@ pub(super) fn cloud_response(
         }
     })
 }
+
+/// The body of an ECVD upload: a PLY file's bytes.
+#[derive(ToSchema)]
+#[schema(value_type = String, format = Binary)]
+#[allow(dead_code)]
+pub struct PlyFile(Vec<u8>);
 
 /// The answer to an ECVD upload.
 #[derive(Debug, Serialize, ToSchema)]
@@ -314,15 +351,15 @@ impl From<&PoseEstimate> for PoseOut {
 }
 
 #[utoipa::path(post, path = "/api/scenes/{name}/ecvd", tag = "scenes",
-    params(("name" = String, Path, description = "Scene name")),
-    request_body(content = Vec<u8>, content_type = "application/octet-stream",
+    params(("name" = String, Path, description = "Scene name", pattern = "^[a-z0-9-]{1,64}$")),
+    request_body(content = PlyFile, content_type = "application/octet-stream",
                  description = "A PLY file with x y z and dx dy dz (or nx ny nz) vertex properties"),
     responses((status = 201, body = EcvdUploadResponse), (status = 404, body = ErrorBody),
-              (status = 422, description = "Not a readable PLY cloud; nothing stored", body = ErrorBody)))]
+              (status = 422, description = "Bad name, or not a readable PLY cloud; nothing stored", body = ErrorBody)))]
 pub async fn upload_ecvd(
     State(state): State<AppState>,
     Path(name): Path<String>,
-    body: axum::body::Bytes,
+    super::json::ApiBytes(body): super::json::ApiBytes,
 ) -> Result<(StatusCode, Json<EcvdUploadResponse>), ApiError> {
     let name = scene_name("name", &name)?;
     let scenes = state.scenes.clone();
@@ -462,7 +499,11 @@ mod tests {
             vec![],
         )
         .await;
-        assert_eq!(s, StatusCode::UNPROCESSABLE_ENTITY);
+        assert_eq!(
+            s,
+            StatusCode::NOT_FOUND,
+            "a camera the scene lacks is not found"
+        );
         let (s, _) = send(
             &app,
             "GET",

@@ -4,6 +4,7 @@
 use std::time::Duration;
 
 use axum::Json;
+use axum::extract::ws::rejection::WebSocketUpgradeRejection;
 use axum::extract::ws::{CloseFrame, Message, WebSocket, WebSocketUpgrade};
 use axum::extract::{Path, State};
 use axum::http::StatusCode;
@@ -14,7 +15,7 @@ use utoipa::ToSchema;
 
 use super::AppState;
 use super::error::{ApiError, ErrorBody};
-use super::json::{ApiJson, ApiQuery};
+use super::json::{ApiBytes, ApiJson, ApiQuery, IgnoredBody, is_json};
 use super::learners::{MeritQuery, MeritSlice, merit_slice};
 use crate::scene::parse_demonstrated_grasps;
 use crate::session::{
@@ -32,12 +33,15 @@ const SEND_TIMEOUT: Duration = Duration::from_secs(5);
 #[derive(Debug, Default, Deserialize, Serialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct SessionLearnerIn {
-    /// Prior standard deviation σ_a of the reward (default 0.75).
+    /// Prior standard deviation σ_a of the reward, in [1e-6, 1e6] (default 0.75).
+    #[schema(minimum = 1e-6, maximum = 1e6)]
     pub signal_std: Option<f64>,
-    /// Observation noise standard deviation σ_s (default 0.1).
+    /// Observation noise standard deviation σ_s, in [1e-4, 1e6] (default 0.1).
+    #[schema(minimum = 1e-4, maximum = 1e6)]
     pub noise_std: Option<f64>,
     /// Kernel width per grasp parameter `[x, y, z, rx, ry, rz]`, m and rad (default: fitted to
     /// the demonstrated grasps by marginal likelihood, or 15 % of each range without them).
+    #[schema(schema_with = super::openapi::grasp_kernel_widths_schema)]
     pub kernel_widths: Option<Vec<f64>>,
 }
 
@@ -45,11 +49,15 @@ pub struct SessionLearnerIn {
 #[derive(Debug, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct CreateSessionRequest {
-    /// The scene (a shipped or uploaded scene name).
+    /// The scene (a shipped or uploaded scene name; one that does not exist is refused with 422).
+    #[schema(pattern = "^[a-z0-9-]{1,64}$")]
     pub scene: String,
     /// The robot backend: `sim` (default `sim`).
+    #[schema(value_type = Option<BackendIn>)]
     pub backend: Option<String>,
     /// Seed of the trials' object placements and sensor noise, 0 to 2^63 − 1 (default 1).
+    #[serde(default, deserialize_with = "super::json::whole_i63")]
+    #[schema(minimum = 0, maximum = 9223372036854775807_u64)]
     pub seed: Option<u64>,
     /// Learner overrides.
     pub learner: Option<SessionLearnerIn>,
@@ -57,7 +65,17 @@ pub struct CreateSessionRequest {
     pub use_demonstrations: Option<bool>,
     /// An uploaded demonstration's id (`POST /api/demonstrations`): the session reaches with
     /// the skill learned from it instead of the scene's motion demonstration.
+    #[schema(pattern = "^[A-Za-z0-9_-]{1,64}$")]
     pub demonstration: Option<String>,
+}
+
+/// The robot backends a session can have.
+#[derive(Debug, ToSchema)]
+#[schema(rename_all = "lowercase")]
+#[allow(dead_code)]
+pub enum BackendIn {
+    /// The rapier simulation.
+    Sim,
 }
 
 /// The oracle of a session's scene: the best mean reward `grasplab bench landscape` measured
@@ -137,6 +155,8 @@ pub struct SessionOut {
 #[serde(deny_unknown_fields)]
 pub struct StartRunRequest {
     /// Trials to run, 1 to 10000.
+    #[serde(deserialize_with = "super::json::whole_u32")]
+    #[schema(minimum = 1, maximum = 10000)]
     pub trials: u32,
 }
 
@@ -245,8 +265,10 @@ pub struct TrialPage {
 #[serde(deny_unknown_fields)]
 pub struct TrialsQuery {
     /// Trials to skip (default 0).
+    #[param(minimum = 0, maximum = 4294967295_u64)]
     pub offset: Option<u32>,
     /// Page size, 1 to 1000 (default 100).
+    #[param(minimum = 1, maximum = 1000)]
     pub limit: Option<u32>,
 }
 
@@ -375,7 +397,7 @@ pub async fn list_sessions(State(state): State<AppState>) -> Json<Vec<SessionOut
 
 /// One session with its runs.
 #[utoipa::path(get, path = "/api/sessions/{id}", tag = "sessions",
-    params(("id" = String, Path, description = "Session id")),
+    params(("id" = String, Path, description = "Session id", pattern = "^[A-Za-z0-9_-]{1,64}$")),
     responses((status = 200, body = SessionOut), (status = 404, body = ErrorBody)))]
 pub async fn get_session(
     State(state): State<AppState>,
@@ -387,12 +409,13 @@ pub async fn get_session(
 
 /// Delete an idle session with its runs, trials and learner.
 #[utoipa::path(delete, path = "/api/sessions/{id}", tag = "sessions",
-    params(("id" = String, Path, description = "Session id")),
+    params(("id" = String, Path, description = "Session id", pattern = "^[A-Za-z0-9_-]{1,64}$")),
     responses((status = 204, description = "Deleted"), (status = 404, body = ErrorBody),
               (status = 409, description = "A run or trial is active", body = ErrorBody)))]
 pub async fn delete_session(
     State(state): State<AppState>,
     Path(id): Path<String>,
+    _: IgnoredBody,
 ) -> Result<StatusCode, ApiError> {
     let id = SessionId::parse(&id)?;
     let sessions = state.sessions.clone();
@@ -402,13 +425,14 @@ pub async fn delete_session(
 
 /// Run one trial (ask → observe → plan → execute → tell → commit) and return it once committed.
 #[utoipa::path(post, path = "/api/sessions/{id}/trials", tag = "sessions",
-    params(("id" = String, Path, description = "Session id")),
+    params(("id" = String, Path, description = "Session id", pattern = "^[A-Za-z0-9_-]{1,64}$")),
     responses((status = 201, body = TrialOut), (status = 404, body = ErrorBody),
               (status = 409, description = "A run is active", body = ErrorBody),
               (status = 500, description = "The trial could not run; nothing was committed", body = ErrorBody)))]
 pub async fn run_trial(
     State(state): State<AppState>,
     Path(id): Path<String>,
+    _: IgnoredBody,
 ) -> Result<(StatusCode, Json<TrialOut>), ApiError> {
     let id = SessionId::parse(&id)?;
     let session = state.sessions.get(&id)?;
@@ -418,7 +442,7 @@ pub async fn run_trial(
 
 /// A page of committed trials (summaries, no trajectories).
 #[utoipa::path(get, path = "/api/sessions/{id}/trials", tag = "sessions",
-    params(("id" = String, Path, description = "Session id"), TrialsQuery),
+    params(("id" = String, Path, description = "Session id", pattern = "^[A-Za-z0-9_-]{1,64}$"), TrialsQuery),
     responses((status = 200, body = TrialPage), (status = 404, body = ErrorBody),
               (status = 422, body = ErrorBody)))]
 pub async fn list_trials(
@@ -450,8 +474,8 @@ pub async fn list_trials(
 
 /// One committed trial with its planned and executed trajectories.
 #[utoipa::path(get, path = "/api/sessions/{id}/trials/{n}", tag = "sessions",
-    params(("id" = String, Path, description = "Session id"),
-           ("n" = u32, Path, description = "Trial number, from 1")),
+    params(("id" = String, Path, description = "Session id", pattern = "^[A-Za-z0-9_-]{1,64}$"),
+           ("n" = u32, Path, description = "Trial number, from 1", minimum = 1)),
     responses((status = 200, body = TrialDetailOut), (status = 404, body = ErrorBody)))]
 pub async fn get_trial(
     State(state): State<AppState>,
@@ -476,7 +500,7 @@ pub async fn get_trial(
 
 /// Start a background run of trials on a thread of its own (one run per session at a time).
 #[utoipa::path(post, path = "/api/sessions/{id}/runs", tag = "sessions",
-    params(("id" = String, Path, description = "Session id")),
+    params(("id" = String, Path, description = "Session id", pattern = "^[A-Za-z0-9_-]{1,64}$")),
     request_body = StartRunRequest,
     responses((status = 202, description = "Started", body = RunOut), (status = 404, body = ErrorBody),
               (status = 409, description = "A run is active already", body = ErrorBody),
@@ -494,7 +518,7 @@ pub async fn start_run(
 
 /// A run's progress.
 #[utoipa::path(get, path = "/api/sessions/{id}/runs/{run}", tag = "sessions",
-    params(("id" = String, Path, description = "Session id"), ("run" = String, Path, description = "Run id")),
+    params(("id" = String, Path, description = "Session id", pattern = "^[A-Za-z0-9_-]{1,64}$"), ("run" = String, Path, description = "Run id", pattern = "^[A-Za-z0-9_-]{1,64}$")),
     responses((status = 200, body = RunOut), (status = 404, body = ErrorBody)))]
 pub async fn get_run(
     State(state): State<AppState>,
@@ -507,11 +531,12 @@ pub async fn get_run(
 
 /// Stop a run after its current trial (an ended run is returned as it is).
 #[utoipa::path(post, path = "/api/sessions/{id}/runs/{run}/stop", tag = "sessions",
-    params(("id" = String, Path, description = "Session id"), ("run" = String, Path, description = "Run id")),
+    params(("id" = String, Path, description = "Session id", pattern = "^[A-Za-z0-9_-]{1,64}$"), ("run" = String, Path, description = "Run id", pattern = "^[A-Za-z0-9_-]{1,64}$")),
     responses((status = 200, body = RunOut), (status = 404, body = ErrorBody)))]
 pub async fn stop_run(
     State(state): State<AppState>,
     Path((id, run)): Path<(String, String)>,
+    _: IgnoredBody,
 ) -> Result<Json<RunOut>, ApiError> {
     let id = SessionId::parse(&id)?;
     let run = RunId::parse(&run)?;
@@ -523,9 +548,11 @@ pub async fn stop_run(
 #[serde(deny_unknown_fields)]
 pub struct GraspIn {
     /// `[x, y, z, rx, ry, rz]` in the object frame (m, rad), inside the scene's grasp space.
+    #[schema(min_items = 6, max_items = 6)]
     pub x: [f64; 6],
     /// Its reward in [0, 1]; leave it out to have the session run the grasp on its robot and
     /// tell the measured reward.
+    #[schema(minimum = 0.0, maximum = 1.0)]
     pub reward: Option<f64>,
 }
 
@@ -534,6 +561,7 @@ pub struct GraspIn {
 #[serde(deny_unknown_fields)]
 pub struct UploadGraspsRequest {
     /// The grasps, at least one.
+    #[schema(min_items = 1)]
     pub grasps: Vec<GraspIn>,
 }
 
@@ -552,22 +580,34 @@ pub struct GraspUploadOut {
 /// robot first (a committed trial) and told its measured reward. Every grasp is checked before
 /// anything changes.
 #[utoipa::path(post, path = "/api/sessions/{id}/grasps", tag = "sessions",
-    params(("id" = String, Path, description = "Session id")),
-    request_body(content = UploadGraspsRequest, content_type = "application/json"),
+    params(("id" = String, Path, description = "Session id", pattern = "^[A-Za-z0-9_-]{1,64}$")),
+    request_body(content(
+        (UploadGraspsRequest = "application/json"),
+        (String = "text/csv", example = "x,y,z,rx,ry,rz,reward\n0.01,0,0.1,0,0,0,0.25\n"))),
     responses((status = 200, body = GraspUploadOut), (status = 404, body = ErrorBody),
               (status = 409, description = "A run is active", body = ErrorBody),
-              (status = 422, body = ErrorBody)))]
+              (status = 422, description = "A grasp outside the scene's grasp space, a reward \
+               outside [0, 1], or a CSV that is not the scene format; nothing is told", body = ErrorBody)))]
 pub async fn upload_grasps(
     State(state): State<AppState>,
     Path(id): Path<String>,
     headers: axum::http::HeaderMap,
-    body: axum::body::Bytes,
+    ApiBytes(body): ApiBytes,
 ) -> Result<Json<GraspUploadOut>, ApiError> {
     let id = SessionId::parse(&id)?;
-    let csv = headers
+    let session = state.sessions.get(&id)?;
+    let content_type = headers
         .get(axum::http::header::CONTENT_TYPE)
         .and_then(|v| v.to_str().ok())
-        .is_some_and(|v| v.starts_with("text/csv"));
+        .unwrap_or("");
+    let csv = content_type.starts_with("text/csv");
+    if !csv && !is_json(content_type) {
+        return Err(ApiError::new(
+            StatusCode::UNSUPPORTED_MEDIA_TYPE,
+            "unsupported_media_type",
+            format!("grasps come as `application/json` or `text/csv`, not {content_type:?}"),
+        ));
+    }
     let grasps: Vec<UploadedGrasp> = if csv {
         let text = std::str::from_utf8(&body)
             .map_err(|_| ApiError::bad_request("unreadable_body", "the CSV is not UTF-8"))?;
@@ -581,7 +621,7 @@ pub async fn upload_grasps(
             .collect()
     } else {
         let req: UploadGraspsRequest = serde_json::from_slice(&body)
-            .map_err(|e| ApiError::invalid(format!("grasps body: {e}")))?;
+            .map_err(|e| ApiError::bad_request("malformed_json", format!("grasps body: {e}")))?;
         req.grasps
             .into_iter()
             .map(|g| UploadedGrasp {
@@ -593,7 +633,6 @@ pub async fn upload_grasps(
     if grasps.is_empty() {
         return Err(ApiError::invalid("grasps: at least one grasp is needed"));
     }
-    let session = state.sessions.get(&id)?;
     let upload = tokio::task::spawn_blocking(move || session.add_grasps(&grasps)).await??;
     Ok(Json(GraspUploadOut {
         told: upload.told,
@@ -604,7 +643,7 @@ pub async fn upload_grasps(
 /// μ, σ and M of the session's learner on a 1-D or 2-D slice through the grasp space
 /// (dimensions 0–5 are x, y, z, rx, ry, rz; default `0,1` through the best observation).
 #[utoipa::path(get, path = "/api/sessions/{id}/merit", tag = "sessions",
-    params(("id" = String, Path, description = "Session id"), MeritQuery),
+    params(("id" = String, Path, description = "Session id", pattern = "^[A-Za-z0-9_-]{1,64}$"), MeritQuery),
     responses((status = 200, body = MeritSlice), (status = 404, body = ErrorBody),
               (status = 422, body = ErrorBody)))]
 pub async fn merit(
@@ -623,11 +662,14 @@ pub async fn merit(
 #[serde(deny_unknown_fields)]
 pub struct SessionEcvdQuery {
     /// The trial whose placement and sensor noise the cloud shows, from 1 up to the next trial
-    /// to run (default: the last committed trial, 1 before any).
+    /// to run (default: the last committed trial, 1 before any); a later one is not found.
+    #[param(minimum = 1, maximum = 4294967295_u64)]
     pub trial: Option<u32>,
-    /// Camera name (default: the scene's first camera).
+    /// Camera name, one of the scene's `cameras` (default: the scene's first camera); another
+    /// is not found.
     pub camera: Option<String>,
     /// `json` (default), `ply` (binary little-endian) or `ply-ascii`.
+    #[param(inline, value_type = Option<super::scenes::EcvdFormat>)]
     pub format: Option<String>,
 }
 
@@ -635,8 +677,9 @@ pub struct SessionEcvdQuery {
 /// (seed = session seed · 10000 + trial), in the world frame: the same cloud and shape as
 /// `GET /api/scenes/{name}/ecvd?seed=…`.
 #[utoipa::path(get, path = "/api/sessions/{id}/ecvd", tag = "sessions",
-    params(("id" = String, Path, description = "Session id"), SessionEcvdQuery),
-    responses((status = 200, description = "The cloud as JSON, or as a PLY file (application/octet-stream) with format=ply or ply-ascii", body = super::scenes::CloudOut),
+    params(("id" = String, Path, description = "Session id", pattern = "^[A-Za-z0-9_-]{1,64}$"), SessionEcvdQuery),
+    responses((status = 200, description = "The cloud as JSON, or as a PLY file with format=ply or ply-ascii",
+               content((super::scenes::CloudOut = "application/json"), (super::scenes::PlyFile = "application/octet-stream"))),
               (status = 404, body = ErrorBody), (status = 422, body = ErrorBody)))]
 pub async fn get_ecvd(
     State(state): State<AppState>,
@@ -649,10 +692,16 @@ pub async fn get_ecvd(
     let view = session.view();
     let next = view.trials.saturating_add(1);
     let n = query.trial.unwrap_or(view.trials.max(1));
-    if n == 0 || n > next {
-        return Err(ApiError::invalid(format!(
-            "trial: {n} is not between 1 and {next} (the next trial)"
-        )));
+    if n == 0 {
+        return Err(ApiError::invalid("trial: trials count from 1"));
+    }
+    // A trial beyond the next one has no placement yet: like an unknown trial, not found.
+    if n > next {
+        return Err(ApiError::new(
+            StatusCode::NOT_FOUND,
+            "not_found",
+            format!("trial: {n} is not between 1 and {next} (the next trial)"),
+        ));
     }
     let seed = crate::session::trial_seed(view.seed, n);
     let cloud = tokio::task::spawn_blocking(move || {
@@ -662,7 +711,7 @@ pub async fn get_ecvd(
             None => scene.cameras()[0].name().to_owned(),
         };
         crate::perception::extract(scene, &camera, seed)
-            .map_err(|e| ApiError::invalid(format!("camera: {e}")))
+            .map_err(|e| super::scenes::camera_error(&camera, e))
     })
     .await??;
     super::scenes::cloud_response(&cloud, format, seed)
@@ -675,16 +724,22 @@ pub async fn get_ecvd(
 /// {session, state}. No trajectories. A client that falls 256 events behind, or takes over 5 s
 /// to take one frame, is closed (code 1008); the session never waits for it.
 #[utoipa::path(get, path = "/api/sessions/{id}/events", tag = "sessions",
-    params(("id" = String, Path, description = "Session id")),
+    params(("id" = String, Path, description = "Session id", pattern = "^[A-Za-z0-9_-]{1,64}$"),
+           ("Connection" = String, Header, description = "The WebSocket handshake (RFC 6455)", pattern = "^[Uu]pgrade$"),
+           ("Upgrade" = String, Header, description = "The WebSocket handshake", pattern = "^websocket$"),
+           ("Sec-WebSocket-Version" = String, Header, description = "The WebSocket handshake", pattern = "^13$"),
+           ("Sec-WebSocket-Key" = String, Header, description = "The WebSocket handshake: 16 random bytes in base64", pattern = "^[A-Za-z0-9+/]{22}==$")),
     responses((status = 101, description = "Switching to the WebSocket protocol"),
+              (status = 400, description = "Not a WebSocket handshake", body = ErrorBody),
               (status = 404, body = ErrorBody)))]
 pub async fn events(
     State(state): State<AppState>,
     Path(id): Path<String>,
-    ws: WebSocketUpgrade,
+    ws: Result<WebSocketUpgrade, WebSocketUpgradeRejection>,
 ) -> Result<Response, ApiError> {
     let id = SessionId::parse(&id)?;
     let receiver = state.sessions.get(&id)?.subscribe();
+    let ws = ws.map_err(|r| ApiError::bad_request("not_a_websocket_upgrade", r.body_text()))?;
     Ok(ws.on_upgrade(move |socket| forward_events(socket, receiver)))
 }
 
