@@ -1,7 +1,7 @@
 //! Helpers for black-box tests of the GraspLab HTTP API: start the real binary on a free port.
 
 use serde_json::Value;
-use std::io::{BufRead, BufReader};
+use std::io::{BufRead, BufReader, Read, Write};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::Duration;
@@ -244,6 +244,115 @@ impl Server {
     pub fn delete(&self, path: &str) -> (u16, Value) {
         self.raw("DELETE", path, None)
     }
+}
+
+/// An answer read off the wire by [`Server::exchange`].
+#[derive(Debug)]
+pub struct Answer {
+    /// The status code.
+    pub status: u16,
+    /// The `Content-Type` header, empty when there is none.
+    pub content_type: String,
+    /// The body as JSON, `Null` when it is empty or not JSON.
+    pub body: Value,
+}
+
+impl Server {
+    /// Sends one request exactly as given over a fresh connection — any method, only the given
+    /// headers (plus `Host`, `Connection: close` and, unless `headers` has a `Transfer-Encoding`
+    /// or `Content-Length`, the body's length) and the body's bytes — and reads the answer. A
+    /// body the server refuses before reading it all may be cut short; the answer still counts.
+    pub fn exchange(
+        &self,
+        method: &str,
+        path: &str,
+        headers: &[(&str, &str)],
+        body: &[u8],
+    ) -> Answer {
+        let mut stream = std::net::TcpStream::connect(self.addr()).expect("connect");
+        stream
+            .set_read_timeout(Some(Duration::from_secs(60)))
+            .expect("read timeout");
+        let mut head = format!(
+            "{method} {path} HTTP/1.1\r\nHost: {}\r\nConnection: close\r\n",
+            self.addr()
+        );
+        let framed = headers.iter().any(|(k, _)| {
+            k.eq_ignore_ascii_case("transfer-encoding") || k.eq_ignore_ascii_case("content-length")
+        });
+        if !framed && (!body.is_empty() || method == "POST") {
+            head.push_str(&format!("Content-Length: {}\r\n", body.len()));
+        }
+        for (k, v) in headers {
+            head.push_str(&format!("{k}: {v}\r\n"));
+        }
+        head.push_str("\r\n");
+        let mut writer = stream.try_clone().expect("clone the stream");
+        let body = body.to_vec();
+        // Written on a thread of its own: the server may answer (and close) before it has read
+        // everything, and the answer must be read while the rest is still being sent.
+        let sender = std::thread::spawn(move || {
+            let _ = writer.write_all(head.as_bytes());
+            let _ = writer.write_all(&body);
+        });
+        let mut raw = Vec::new();
+        let mut chunk = [0u8; 16 * 1024];
+        loop {
+            match stream.read(&mut chunk) {
+                Ok(0) => break,
+                Ok(n) => raw.extend_from_slice(&chunk[..n]),
+                Err(e) if raw.is_empty() => panic!("{method} {path}: no answer: {e}"),
+                Err(_) => break,
+            }
+        }
+        let _ = stream.shutdown(std::net::Shutdown::Both);
+        let _ = sender.join();
+        parse_answer(&raw).unwrap_or_else(|| {
+            panic!(
+                "{method} {path}: unreadable answer {:?}",
+                String::from_utf8_lossy(&raw[..raw.len().min(200)])
+            )
+        })
+    }
+}
+
+fn parse_answer(raw: &[u8]) -> Option<Answer> {
+    let end = raw.windows(4).position(|w| w == b"\r\n\r\n")?;
+    let head = std::str::from_utf8(&raw[..end]).ok()?;
+    let mut lines = head.split("\r\n");
+    let status = lines.next()?.split(' ').nth(1)?.parse().ok()?;
+    let mut content_type = String::new();
+    let mut chunked = false;
+    for line in lines {
+        let (k, v) = line.split_once(':')?;
+        if k.eq_ignore_ascii_case("content-type") {
+            content_type = v.trim().to_owned();
+        }
+        if k.eq_ignore_ascii_case("transfer-encoding") && v.trim().eq_ignore_ascii_case("chunked") {
+            chunked = true;
+        }
+    }
+    let mut body = raw[end + 4..].to_vec();
+    if chunked {
+        let mut out = Vec::new();
+        let mut rest = &body[..];
+        while let Some(eol) = rest.windows(2).position(|w| w == b"\r\n") {
+            let size =
+                usize::from_str_radix(std::str::from_utf8(&rest[..eol]).ok()?.trim(), 16).ok()?;
+            if size == 0 {
+                break;
+            }
+            let start = eol + 2;
+            out.extend_from_slice(rest.get(start..start + size)?);
+            rest = rest.get(start + size + 2..)?;
+        }
+        body = out;
+    }
+    Some(Answer {
+        status,
+        content_type,
+        body: serde_json::from_slice(&body).unwrap_or(Value::Null),
+    })
 }
 
 impl Drop for Server {
