@@ -89,7 +89,10 @@ async fn emergency_stop(state: &AppState) -> Result<EstopOut, ApiError> {
 /// it reached.
 #[utoipa::path(post, path = "/api/runs/stop", tag = "sessions",
     responses((status = 200, description = "Every driver sent `stop`, every active run asked to stop", body = StopAllOut)))]
-pub async fn stop_all_runs(State(state): State<AppState>) -> Result<Json<StopAllOut>, ApiError> {
+pub async fn stop_all_runs(
+    State(state): State<AppState>,
+    _: super::json::IgnoredBody,
+) -> Result<Json<StopAllOut>, ApiError> {
     let out = emergency_stop(&state).await?;
     Ok(Json(StopAllOut {
         stopped: out.stopped,
@@ -102,7 +105,10 @@ pub async fn stop_all_runs(State(state): State<AppState>) -> Result<Json<StopAll
 /// trial in progress runs to its end. Answers once every driver acknowledged or 250 ms passed.
 #[utoipa::path(post, path = "/api/robot/estop", tag = "sessions",
     responses((status = 200, description = "Every driver sent `stop`, every active run asked to stop", body = EstopOut)))]
-pub async fn estop(State(state): State<AppState>) -> Result<Json<EstopOut>, ApiError> {
+pub async fn estop(
+    State(state): State<AppState>,
+    _: super::json::IgnoredBody,
+) -> Result<Json<EstopOut>, ApiError> {
     Ok(Json(emergency_stop(&state).await?))
 }
 
