@@ -3,7 +3,7 @@
 use serde_json::Value;
 use std::io::{BufRead, BufReader, Read, Write};
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
+use std::process::{Child, ChildStdout, Command, Stdio};
 use std::time::Duration;
 
 pub mod browser;
@@ -56,25 +56,14 @@ impl Server {
     /// Like [`start_at`](Self::start_at), with more `serve` options. A server bound to the
     /// unspecified address (`0.0.0.0:0`) is reached over loopback.
     pub fn start_with(data_dir: &Path, addr: &str, options: &[&str]) -> Self {
-        let mut child = Command::new(binary())
+        let mut command = Command::new(binary());
+        command
             .args(["serve", "--addr", addr])
             .args(options)
             .arg("--data-dir")
-            .arg(data_dir)
-            .env("RUST_LOG", "warn")
-            .stdout(Stdio::piped())
-            .stderr(Stdio::inherit())
-            .spawn()
-            .expect("start grasplab");
-        let stdout = child.stdout.take().expect("piped stdout");
-        let mut stdout = BufReader::new(stdout);
-        let mut line = String::new();
-        stdout.read_line(&mut line).expect("read listening line");
-        let url = line
-            .trim()
-            .strip_prefix("grasplab listening on ")
-            .unwrap_or_else(|| panic!("unexpected first line {line:?}"))
-            .replace("://0.0.0.0:", "://127.0.0.1:");
+            .arg(data_dir);
+        let (child, mut stdout, url) = spawn_listening(command, "grasplab listening on ");
+        let url = url.replace("://0.0.0.0:", "://127.0.0.1:");
         // A generated token is printed on the next line, at once; an open server prints nothing
         // more, so the line is only read when the server needs a token it generated.
         let needs_generated = !addr.starts_with("127.") && !options.contains(&"--token-file");
@@ -246,6 +235,28 @@ impl Server {
     }
 }
 
+/// Spawns `command` (quiet logs, stdout piped) and reads its first line, which must start with
+/// `prefix`; returns the child, its stdout for the lines after, and the rest of that line.
+fn spawn_listening(mut command: Command, prefix: &str) -> (Child, BufReader<ChildStdout>, String) {
+    let mut child = command
+        .env("RUST_LOG", "warn")
+        .stdout(Stdio::piped())
+        .stderr(Stdio::inherit())
+        .spawn()
+        .unwrap_or_else(|e| panic!("start {command:?}: {e}"));
+    let mut stdout = BufReader::new(child.stdout.take().expect("piped stdout"));
+    let mut line = String::new();
+    stdout
+        .read_line(&mut line)
+        .expect("read the listening line");
+    let rest = line
+        .trim()
+        .strip_prefix(prefix)
+        .unwrap_or_else(|| panic!("unexpected first line {line:?}"))
+        .to_owned();
+    (child, stdout, rest)
+}
+
 /// A reference driver process (`grasplab driver --sim`), killed when dropped.
 pub struct Driver {
     child: Child,
@@ -257,22 +268,9 @@ impl Driver {
     /// Starts `grasplab driver --sim --scene SCENE --bind ADDR` and waits for its listening
     /// line (`ADDR` with port 0 picks a free port).
     pub fn start(scene: &str, addr: &str) -> Self {
-        let mut child = Command::new(binary())
-            .args(["driver", "--sim", "--scene", scene, "--bind", addr])
-            .env("RUST_LOG", "warn")
-            .stdout(Stdio::piped())
-            .stderr(Stdio::inherit())
-            .spawn()
-            .expect("start grasplab driver");
-        let stdout = child.stdout.take().expect("piped stdout");
-        let mut stdout = BufReader::new(stdout);
-        let mut line = String::new();
-        stdout.read_line(&mut line).expect("read listening line");
-        let url = line
-            .trim()
-            .strip_prefix("grasplab driver listening on ")
-            .unwrap_or_else(|| panic!("unexpected first line {line:?}"))
-            .to_owned();
+        let mut command = Command::new(binary());
+        command.args(["driver", "--sim", "--scene", scene, "--bind", addr]);
+        let (child, mut stdout, url) = spawn_listening(command, "grasplab driver listening on ");
         std::thread::spawn(move || std::io::copy(&mut stdout, &mut std::io::sink()));
         Self { child, url }
     }

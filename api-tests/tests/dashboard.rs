@@ -403,4 +403,36 @@ fn after_a_kill_9_and_restart_of_the_server_the_page_reconnects_and_shows_the_tr
     wait_trials_shown(&b, kept + 1);
     b.scroll_to(CONNECTION);
     b.screenshot("13-live-after-restart");
+
+    // A trial a robot fault ended (here: a remote session whose driver is not running) shows
+    // as failed with its reason, not as a reward of 0.
+    let (status, remote) = s.post(
+        "/api/sessions",
+        &json!({"scene": SCENE, "backend": "remote", "driver": "ws://127.0.0.1:9"}),
+    );
+    assert_eq!(status, 201, "{remote}");
+    let remote = remote["id"].as_str().unwrap().to_owned();
+    b.goto(&format!("{url}/#/sessions/{remote}"));
+    b.wait_attr_eq(SESSION_VIEW, "data-session-id", &remote);
+    wait_enabled(&b, RUN_ONE);
+    b.click(RUN_ONE);
+    let failed = "td[data-testid=trial-failed]";
+    b.wait_for(failed);
+    let reason = b.attr(failed, "title").unwrap_or_default();
+    assert!(reason.contains("cannot reach"), "{reason:?}");
+    let (_, trials) = s.get(&format!("/api/sessions/{remote}/trials"));
+    assert_eq!(
+        trials["trials"][0]["failure"].as_str(),
+        Some(reason.as_str())
+    );
+    b.click(TRIAL_ROW);
+    b.wait_until("the detail to say the trial failed", WAIT, |b| {
+        let text = b.text(TRIAL_DETAIL).unwrap_or_default();
+        if text.contains("the trial failed") {
+            Ok(())
+        } else {
+            Err(format!("{text:?}"))
+        }
+    });
+    b.screenshot("14-failed-trial");
 }

@@ -158,11 +158,13 @@ fn each_session_is_served_over_grpc_and_again_after_a_restart() {
     let (status, next) = s.get(&format!("/api/sessions/{id}/ecvd?trial=2"));
     assert_eq!(status, 200);
     assert_ne!(next, cloud, "trial 2 is placed anew");
+    // A trial beyond the next and an unknown camera name nothing: 404, naming it.
     let (status, v) = s.get(&format!("/api/sessions/{id}/ecvd?trial=3"));
-    assert_eq!(status, 422, "{v}");
+    assert_eq!(status, 404, "{v}");
     assert!(v["message"].as_str().unwrap().contains("trial"), "{v}");
-    let (status, _) = s.get(&format!("/api/sessions/{id}/ecvd?camera=nope"));
-    assert_eq!(status, 422);
+    let (status, v) = s.get(&format!("/api/sessions/{id}/ecvd?camera=nope"));
+    assert_eq!(status, 404, "{v}");
+    assert!(v["message"].as_str().unwrap().contains("nope"), "{v}");
     let (status, _) = s.get("/api/sessions/nope/ecvd");
     assert_eq!(status, 404);
 

@@ -163,6 +163,19 @@ pub struct RobotModel {
 }
 
 impl RobotModel {
+    /// The robot of `scene`: the URDF its `robot.urdf` names, resolved against the scene's
+    /// directory. Every backend reads its model this way.
+    pub fn of_scene(scene: &crate::scene::Scene) -> Result<RobotModel, crate::robot::RobotError> {
+        use crate::robot::RobotError;
+        let path = scene.resolve(scene.robot_urdf()).ok_or_else(|| {
+            RobotError::Backend(format!(
+                "robot model {} not found",
+                scene.robot_urdf().as_str()
+            ))
+        })?;
+        RobotModel::from_file(&path).map_err(|e| RobotError::Backend(e.to_string()))
+    }
+
     /// Reads and checks the URDF file at `path`.
     pub fn from_file(path: &Path) -> Result<RobotModel, RobotModelError> {
         let robot = urdf_rs::read_file(path).map_err(|e| RobotModelError::Unreadable {

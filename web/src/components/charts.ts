@@ -85,10 +85,19 @@ export class RewardChart extends TrialChart {
     return [0, 1];
   }
   protected data(trials: TrialOut[]): uPlot.AlignedData {
+    // A failed trial (a robot fault, a refused motion) earned no reward: a gap, left out of the
+    // mean, as the learner never heard of it.
     let sum = 0;
-    const mean = trials.map((t, i) => (sum += t.reward) / (i + 1));
+    let count = 0;
+    const mean = trials.map((t) => {
+      if (!t.failure) {
+        sum += t.reward;
+        count += 1;
+      }
+      return count ? sum / count : null;
+    });
     const oracle = trials.map(() => this.oracle);
-    return [trials.map((t) => t.n), oracle, mean, trials.map((t) => t.reward)];
+    return [trials.map((t) => t.n), oracle, mean, trials.map((t) => (t.failure ? null : t.reward))];
   }
 }
 

@@ -106,7 +106,8 @@ export function sessionPage(root: HTMLElement, id: string): Page {
     runOne.disabled = true;
     try {
       const t = await api.runOne(id);
-      say(`Trial ${t.n}: reward ${fmt(t.reward)}.`, false);
+      if (t.failure) say(`Trial ${t.n} failed: ${t.failure}. The learner was not told.`);
+      else say(`Trial ${t.n}: reward ${fmt(t.reward)}.`, false);
     } finally {
       runOne.disabled = false;
     }
@@ -228,7 +229,11 @@ export function sessionPage(root: HTMLElement, id: string): Page {
           void openTrial(t.n);
         }
       },
-    }, h("td", {}, t.n), h("td", { class: "num" }, fmt(t.reward)), h("td", {}, t.lifted ? "yes" : "no"),
+    }, h("td", {}, t.n),
+      t.failure
+        ? h("td", { class: "failed", title: t.failure, "data-testid": "trial-failed" }, "failed")
+        : h("td", { class: "num" }, fmt(t.reward)),
+      h("td", {}, t.lifted ? "yes" : "no"),
       h("td", { class: "num" }, fmt(t.object_rise)), h("td", { class: "num" }, t.clutter_contacts),
       h("td", { class: "num" }, fmt(t.exploitation)), h("td", {}, t.converged ? "yes" : "no"),
       h("td", {}, t.uploaded ? "uploaded" : t.run ? "run" : "single"))));
@@ -251,7 +256,7 @@ export function sessionPage(root: HTMLElement, id: string): Page {
     fill(detail, h("h2", {}, `Trial ${t.n}`),
       h("table", { class: "kv" }, h("tbody", {},
         row("Grasp (object frame)", GRASP_DIMS.map((d, i) => `${d} ${t.grasp[i].toFixed(3)}`).join(", ")),
-        row("Reward", fmt(t.reward)),
+        row("Reward", t.failure ? `none: the trial failed (${t.failure}); the learner was not told` : fmt(t.reward)),
         row("At selection", `μ ${fmt(t.mean)}, σ ${fmt(t.std)}, M ${fmt(t.merit)}, μ/M ${fmt(t.exploitation)}, ${t.maxima} maxima${t.converged ? ", converged" : ""}`),
         row("Lift", `${t.lifted ? "lifted and held" : "not lifted"}; rose ${fmt(t.object_rise)} m; ${t.held_at_end ? "in the hand at the end" : "not in the hand at the end"}${t.dropped ? "; dropped" : ""}${t.aborted ? "; reach aborted" : ""}`),
         row("Clutter contacts", `${t.clutter_contacts}${t.clutter_objects.length ? ` (${t.clutter_objects.join(", ")})` : ""}`),

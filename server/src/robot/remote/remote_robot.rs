@@ -94,13 +94,7 @@ impl RemoteRobot {
         drivers: Arc<Drivers>,
     ) -> Result<Self, RobotError> {
         check_url(url).map_err(RobotError::Backend)?;
-        let path = scene.resolve(scene.robot_urdf()).ok_or_else(|| {
-            RobotError::Backend(format!(
-                "robot model {} not found",
-                scene.robot_urdf().as_str()
-            ))
-        })?;
-        let model = RobotModel::from_file(&path).map_err(|e| RobotError::Backend(e.to_string()))?;
+        let model = RobotModel::of_scene(&scene)?;
         let safety = SafetyLimits::new(model.arm(), &scene, &params.safety);
         Ok(Self {
             url: url.to_owned(),

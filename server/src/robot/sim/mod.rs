@@ -47,13 +47,7 @@ struct State {
 impl SimRobot {
     /// The scene's robot (its `robot.urdf`) in the scene, objects placed for `seed`.
     pub fn new(scene: Scene, params: SimParams, seed: u64) -> Result<Self, RobotError> {
-        let path = scene.resolve(scene.robot_urdf()).ok_or_else(|| {
-            RobotError::Backend(format!(
-                "robot model {} not found",
-                scene.robot_urdf().as_str()
-            ))
-        })?;
-        let model = RobotModel::from_file(&path).map_err(|e| RobotError::Backend(e.to_string()))?;
+        let model = RobotModel::of_scene(&scene)?;
         Ok(Self::with_model(scene, model, params, seed))
     }
 
