@@ -448,7 +448,17 @@ mod tests {
     }
 
     fn check(f: &Fixture, times: &[f64], arm: &[Vec<f64>]) -> Result<(), SafetyViolation> {
-        f.limits.check(&ReachMotion {
+        check_with(&f.limits, f, times, arm)
+    }
+
+    /// [`check`] against other `limits`, in the fixture's scene.
+    fn check_with(
+        limits: &SafetyLimits,
+        f: &Fixture,
+        times: &[f64],
+        arm: &[Vec<f64>],
+    ) -> Result<(), SafetyViolation> {
+        limits.check(&ReachMotion {
             times,
             arm,
             start: &home_posture(),
@@ -517,14 +527,7 @@ mod tests {
             velocity: 10.0,
             acceleration: 1.0,
         }]);
-        let result = narrow.check(&ReachMotion {
-            times: &times,
-            arm: &arm,
-            start: &home_posture(),
-            world_from_base: f.scene.world_from_robot_base(),
-            chain: f.model.arm(),
-            lift_height: 0.12,
-        });
+        let result = check_with(&narrow, &f, &times, &arm);
         match result {
             Err(SafetyViolation::Acceleration {
                 joint,
@@ -552,14 +555,7 @@ mod tests {
                 hi_in_world: [0.1, 0.1, 0.2],
             },
         );
-        let result = tight.check(&ReachMotion {
-            times: &times,
-            arm: &arm,
-            start: &home_posture(),
-            world_from_base: f.scene.world_from_robot_base(),
-            chain: f.model.arm(),
-            lift_height: 0.12,
-        });
+        let result = check_with(&tight, &f, &times, &arm);
         match result {
             Err(e @ SafetyViolation::Workspace { sample: 0, .. }) => {
                 assert!(e.to_string().contains("workspace box"), "{e}");
@@ -583,14 +579,7 @@ mod tests {
                 hi_in_world: [p.x + 0.1, p.y + 0.1, p.z + 0.05],
             },
         );
-        let result = tight.check(&ReachMotion {
-            times: &times,
-            arm: &arm,
-            start: &home_posture(),
-            world_from_base: f.scene.world_from_robot_base(),
-            chain: f.model.arm(),
-            lift_height: 0.12,
-        });
+        let result = check_with(&tight, &f, &times, &arm);
         assert!(
             matches!(result, Err(SafetyViolation::Workspace { sample: 201, .. })),
             "{result:?}"

@@ -8,6 +8,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::perception::{Ecvd, EcvdView};
 use crate::robot::interface::SceneObservation;
+use crate::robot::safety::JointSafety;
 use crate::robot::trial::TrialOutcome;
 
 /// The protocol version this build speaks; a driver's hello must name exactly it.
@@ -68,6 +69,30 @@ pub struct JointLimitsMsg {
     pub velocity: f64,
     /// Largest acceleration, rad/s².
     pub acceleration: f64,
+}
+
+impl From<&JointSafety> for JointLimitsMsg {
+    fn from(j: &JointSafety) -> Self {
+        Self {
+            name: j.name.clone(),
+            lower: j.lower,
+            upper: j.upper,
+            velocity: j.velocity,
+            acceleration: j.acceleration,
+        }
+    }
+}
+
+impl From<&JointLimitsMsg> for JointSafety {
+    fn from(j: &JointLimitsMsg) -> Self {
+        Self {
+            name: j.name.clone(),
+            lower: j.lower,
+            upper: j.upper,
+            velocity: j.velocity,
+            acceleration: j.acceleration,
+        }
+    }
 }
 
 /// The driver's first message: who it is and what it allows.

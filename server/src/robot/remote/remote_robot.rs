@@ -186,17 +186,7 @@ impl RemoteRobot {
 
     /// The server's limits narrowed by what the driver declared.
     fn limits(&self, h: &Hello) -> SafetyLimits {
-        let theirs: Vec<JointSafety> = h
-            .arm_joints
-            .iter()
-            .map(|j| JointSafety {
-                name: j.name.clone(),
-                lower: j.lower,
-                upper: j.upper,
-                velocity: j.velocity,
-                acceleration: j.acceleration,
-            })
-            .collect();
+        let theirs: Vec<JointSafety> = h.arm_joints.iter().map(JointSafety::from).collect();
         self.safety.narrowed(&theirs)
     }
 

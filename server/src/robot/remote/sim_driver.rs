@@ -74,13 +74,7 @@ pub fn hello_of(robot: &SimRobot, urdf: String, params: &DriverParams) -> Hello 
         .safety()
         .joints()
         .iter()
-        .map(|j| JointLimitsMsg {
-            name: j.name.clone(),
-            lower: j.lower,
-            upper: j.upper,
-            velocity: j.velocity,
-            acceleration: j.acceleration,
-        })
+        .map(JointLimitsMsg::from)
         .collect();
     let hand = model.hand();
     let hand_joints = hand
