@@ -366,12 +366,24 @@ impl Browser {
         self.with_element(css, async |e| e.click().await);
     }
 
-    /// Clears the input matching `css` and types `text` into it.
+    /// Clears the input matching `css` and types `text` into it, until the input holds `text`
+    /// (chromedriver under load has dropped a keystroke: "40" arrived as "4").
     pub fn fill(&self, css: &str, text: &str) {
-        self.with_element(css, async |e| {
-            e.clear().await?;
-            e.send_keys(text).await
-        });
+        for _ in 0..3 {
+            let value = self.with_element(css, async |e| {
+                e.clear().await?;
+                e.send_keys(text).await?;
+                e.prop("value").await
+            });
+            if value.as_deref() == Some(text) {
+                return;
+            }
+        }
+        let shot = self.screenshot(&format!("FAILED-fill-{}", slug(css)));
+        panic!(
+            "typing {text:?} into `{css}` did not take (screenshot {})",
+            shot.display()
+        );
     }
 
     /// Picks the option with value `value` in the select matching `css`.
