@@ -203,6 +203,28 @@ fn good_hello() -> Value {
     })
 }
 
+/// A fake driver's script: a good hello, `ready` to every reset, and `at_observe` where the
+/// observation should be sent.
+fn ready_then_at_observe(
+    ws: &mut tungstenite::WebSocket<std::net::TcpStream>,
+    at_observe: impl Fn(&mut tungstenite::WebSocket<std::net::TcpStream>),
+) {
+    let _ = ws.send(Message::text(good_hello().to_string()));
+    while let Ok(m) = ws.read() {
+        if let Message::Text(t) = m {
+            let v: Value = serde_json::from_str(t.as_str()).unwrap();
+            match v["type"].as_str() {
+                Some("reset") => {
+                    let ready = json!({"type": "ready", "seed": v["seed"]});
+                    let _ = ws.send(Message::text(ready.to_string()));
+                }
+                Some("observe") => at_observe(ws),
+                _ => {}
+            }
+        }
+    }
+}
+
 #[test]
 fn a_driver_that_breaks_the_protocol_fails_the_trial_with_a_clear_reason_and_tells_nothing() {
     let s = Server::start_temp();
@@ -212,42 +234,15 @@ fn a_driver_that_breaks_the_protocol_fails_the_trial_with_a_clear_reason_and_tel
         let _ = ws.send(Message::text(hello.to_string()));
         let _ = ws.read();
     });
+    // Answers the reset, then garbage instead of an observation.
     let garbage = fake_driver(|ws| {
-        let _ = ws.send(Message::text(good_hello().to_string()));
-        // Answer the reset, then garbage instead of an observation.
-        while let Ok(m) = ws.read() {
-            if let Message::Text(t) = m {
-                let v: Value = serde_json::from_str(t.as_str()).unwrap();
-                match v["type"].as_str() {
-                    Some("reset") => {
-                        let ready = json!({"type": "ready", "seed": v["seed"]});
-                        let _ = ws.send(Message::text(ready.to_string()));
-                    }
-                    Some("observe") => {
-                        let _ = ws.send(Message::text("{\"type\": \"observation\", \"oops"));
-                    }
-                    _ => {}
-                }
-            }
-        }
+        ready_then_at_observe(ws, |ws| {
+            let _ = ws.send(Message::text("{\"type\": \"observation\", \"oops"));
+        })
     });
     // Answers the reset, then goes silent at the observation: no heartbeat, no answer.
-    let silent = fake_driver(|ws| {
-        let _ = ws.send(Message::text(good_hello().to_string()));
-        while let Ok(m) = ws.read() {
-            if let Message::Text(t) = m {
-                let v: Value = serde_json::from_str(t.as_str()).unwrap();
-                match v["type"].as_str() {
-                    Some("reset") => {
-                        let ready = json!({"type": "ready", "seed": v["seed"]});
-                        let _ = ws.send(Message::text(ready.to_string()));
-                    }
-                    Some("observe") => std::thread::sleep(Duration::from_secs(3)),
-                    _ => {}
-                }
-            }
-        }
-    });
+    let silent =
+        fake_driver(|ws| ready_then_at_observe(ws, |_| std::thread::sleep(Duration::from_secs(3))));
     let not_json_hello = fake_driver(|ws| {
         let _ = ws.send(Message::text("hello?"));
         let _ = ws.read();
