@@ -66,12 +66,10 @@ pub fn grasp(args: &GraspArgs) -> anyhow::Result<String> {
     let mut params = PlanParams::default();
     if args.no_detractors {
         params.detractors = None;
-    } else if !args.detractor.is_empty() {
-        let mut detractors = params.detractors.unwrap_or_default();
-        for (name, value) in &args.detractor {
-            detractors.set(name, *value).map_err(anyhow::Error::msg)?;
-        }
-        params.detractors = Some(detractors);
+    } else {
+        params
+            .override_detractors(&args.detractor)
+            .map_err(anyhow::Error::msg)?;
     }
     let trial = run_trial(robot, &skill, &args.grasp, &params)?;
     if let Some(path) = &args.rrd {

@@ -84,6 +84,22 @@ impl Default for PlanParams {
     }
 }
 
+impl PlanParams {
+    /// Sets detractor parameters by name (`DetractorParams::set`), on the default detractors
+    /// when the plan had none; for tuning the reactive controller from the CLI.
+    pub fn override_detractors(&mut self, overrides: &[(String, f64)]) -> Result<(), String> {
+        if overrides.is_empty() {
+            return Ok(());
+        }
+        let mut detractors = self.detractors.unwrap_or_default();
+        for (name, value) in overrides {
+            detractors.set(name, *value)?;
+        }
+        self.detractors = Some(detractors);
+        Ok(())
+    }
+}
+
 /// A planned grasp: one sample per fixed step from `t = 0` to `horizon · τ`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Plan {
@@ -723,6 +739,29 @@ mod tests {
         );
         let (dp, dq, df) = final_errors(&with, &grasp);
         assert!(dp < 1e-3 && dq < 0.01 && df < 0.01, "{dp} {dq} {df}");
+    }
+
+    #[test]
+    fn detractor_overrides_set_named_fields_and_refuse_unknown_names() {
+        let mut params = PlanParams {
+            detractors: None,
+            ..PlanParams::default()
+        };
+        params.override_detractors(&[]).unwrap();
+        assert_eq!(
+            params.detractors, None,
+            "no overrides keep a plan unreactive"
+        );
+        params
+            .override_detractors(&[("max_acceleration".into(), 5.0)])
+            .unwrap();
+        assert_eq!(params.detractors.unwrap().max_acceleration, 5.0);
+        let before = params.detractors;
+        assert!(params.override_detractors(&[("nope".into(), 1.0)]).is_err());
+        assert_eq!(
+            params.detractors, before,
+            "a refused override changes nothing"
+        );
     }
 
     #[test]

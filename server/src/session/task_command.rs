@@ -97,13 +97,10 @@ impl Loaded {
     ) -> anyhow::Result<Self> {
         let scene = load_scene(name, scenes_dir, &None)?;
         let mut resources = BatchResources::for_scene(scene)?;
-        if !detractor.is_empty() {
-            let mut params = resources.plan.detractors.unwrap_or_default();
-            for (name, value) in detractor {
-                params.set(name, *value).map_err(anyhow::Error::msg)?;
-            }
-            resources.plan.detractors = Some(params);
-        }
+        resources
+            .plan
+            .override_detractors(detractor)
+            .map_err(anyhow::Error::msg)?;
         Ok(Self { resources })
     }
 
