@@ -7,26 +7,40 @@
 //!
 //! ```text
 //! m = Σ_f |θ_f(end of hold) − θ_f(start of lift)|        (the three proximal angles, rad)
-//! reward = exp(−m / motion_scale)   if the object rose by ≥ min_rise_fraction · lift height
+//! reward = exp(−max(0, m − settle_allowance) / motion_scale)
+//!                                   if the object rose by ≥ min_rise_fraction · lift height
 //!                                   and is still held at the end,
 //!          0                        otherwise.
 //! ```
 //!
-//! The default scale, 0.5 rad, is set by what the simulated hand does (its fingers ratchet: a
-//! stopped finger can close further but not be pushed open, as the BH8's worm gears). Measured
-//! with `grasplab grasp --scene wooden-box` over seeds 1–10: the fingers of a firm grasp close
-//! by 0.1–0.2 rad in total as the object's weight comes on (0.82–0.67), a centred but
-//! off-balance grasp by about 0.3 rad (0.55); among random grasps that lift, objects that slip
-//! or twist in the hand drag the squeezing fingers 0.6–1.4 rad (0.30–0.06). A grasp that does
-//! not move at all scores 1.
+//! The scale, 0.5 rad, is set by what the simulated hand does (its fingers ratchet: a stopped
+//! finger can close further but not be pushed open, as the BH8's worm gears). Measured with
+//! `grasplab grasp --scene wooden-box` over seeds 1–10: the fingers of a firm grasp close by
+//! 0.1–0.2 rad in total as the object's weight comes on, a centred but off-balance grasp by
+//! about 0.3 rad; among random grasps that lift, objects that slip or twist in the hand drag the
+//! squeezing fingers 0.6–1.4 rad.
+//!
+//! The allowance, 0.1 rad, is that settling: the motion every firm grasp shows as the object's
+//! weight loads the fingers is not instability, so it costs nothing (firm grasps score
+//! 1.0–0.82, the off-balance one 0.67, slipping ones 0.37–0.07). It also sets the reward's scale
+//! against the learner's exploration rate: CGB converges on a grasp once its merit μ + σ beats
+//! the merit σ_a = 0.75 of unexplored grasps (Section 2.6 sets σ_a = 0.75 "with the rewards in
+//! the grasping task set to be within the range 0 to 1", and Figure 12's curves climb above that
+//! line), and without the allowance the watering can's most stable grasps earned 0.77 on
+//! average, level with σ_a, so its sessions kept exploring to the end. The allowance is
+//! monotone in m: it reorders no two grasps (`server/docs/landscapes/` measures both).
 
 use serde::{Deserialize, Serialize};
 
 /// Parameters of the reward formula.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct RewardParams {
-    /// Total finger motion that scales the reward down to e⁻¹, rad (default `0.5`).
+    /// Finger motion beyond the allowance that scales the reward down to e⁻¹, rad (default
+    /// `0.5`).
     pub motion_scale: f64,
+    /// Finger motion that costs nothing: the settling of a firm grasp as the object's weight
+    /// comes on, rad (default `0.1`).
+    pub settle_allowance: f64,
     /// Fraction of the commanded lift height the object must rise to count as lifted
     /// (default `0.5`).
     pub min_rise_fraction: f64,
@@ -36,6 +50,7 @@ impl Default for RewardParams {
     fn default() -> Self {
         Self {
             motion_scale: 0.5,
+            settle_allowance: 0.1,
             min_rise_fraction: 0.5,
         }
     }
@@ -82,7 +97,7 @@ pub fn reward(lift: &LiftMeasurement, params: &RewardParams) -> f64 {
     if !lift.lifted(params) || !lift.finger_motion.is_finite() {
         return 0.0;
     }
-    (-lift.finger_motion.max(0.0) / params.motion_scale)
+    (-(lift.finger_motion - params.settle_allowance).max(0.0) / params.motion_scale)
         .exp()
         .clamp(0.0, 1.0)
 }
@@ -106,9 +121,18 @@ mod tests {
     fn a_still_grasp_scores_one_and_motion_lowers_it() {
         let p = RewardParams::default();
         assert_eq!(reward(&held(0.12, 0.0), &p), 1.0);
-        let a = reward(&held(0.12, 0.05), &p);
-        let b = reward(&held(0.12, 0.2), &p);
+        let a = reward(&held(0.12, 0.15), &p);
+        let b = reward(&held(0.12, 0.3), &p);
         assert!(1.0 > a && a > b && b > 0.0, "{a} {b}");
+    }
+
+    #[test]
+    fn settling_within_the_allowance_costs_nothing_and_beyond_it_costs_as_before() {
+        let p = RewardParams::default();
+        assert_eq!(reward(&held(0.12, p.settle_allowance), &p), 1.0);
+        assert_eq!(reward(&held(0.12, 0.5 * p.settle_allowance), &p), 1.0);
+        let beyond = reward(&held(0.12, p.settle_allowance + p.motion_scale), &p);
+        assert!((beyond - (-1.0f64).exp()).abs() < 1e-12, "{beyond}");
     }
 
     #[test]
