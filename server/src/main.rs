@@ -116,6 +116,8 @@ enum Bench {
     Landscape(grasplab::session::task_command::LandscapeArgs),
     /// Section 4.2 / Figure 12: grasp sessions per object in the cluttered scenes.
     Grasp(cli::bench_grasp::GraspBenchArgs),
+    /// The planned reaches' joint speeds and accelerations against the robot's real limits.
+    Reach(cli::bench_reach::ReachBenchArgs),
 }
 
 fn main() -> anyhow::Result<()> {
@@ -185,6 +187,12 @@ fn main() -> anyhow::Result<()> {
             which: Bench::Grasp(args),
         } => {
             print!("{}", cli::bench_grasp::run(&args)?);
+            Ok(())
+        }
+        Command::Bench {
+            which: Bench::Reach(args),
+        } => {
+            print!("{}", cli::bench_reach::run(&args)?);
             Ok(())
         }
         Command::Bench {

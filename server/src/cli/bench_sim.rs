@@ -9,7 +9,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 
 use super::grasp::parse_grasp;
 use grasplab::motion::PlanParams;
-use grasplab::robot::{Phase, SimParams, SimRobot};
+use grasplab::robot::{Phase, SafetyParams, SimParams, SimRobot};
 use grasplab::scene::parse_demonstrated_grasps;
 use grasplab::session::{load_scene, load_scene_skill, run_trial};
 
@@ -33,6 +33,10 @@ pub struct SimBenchArgs {
     /// per axis (trial 1 unshifted).
     #[arg(long, default_value_t = 0.0)]
     pub jitter: f64,
+    /// Time and check the reaches against the real PA-10's limits (the URDF speeds, 20 rad/s²)
+    /// instead of the simulator's 100 × ones.
+    #[arg(long)]
+    pub real_limits: bool,
     /// Directory of the shipped scenes (default: the repository's scenes/).
     #[arg(long)]
     pub scenes_dir: Option<PathBuf>,
@@ -100,7 +104,15 @@ pub fn bench(args: &SimBenchArgs) -> anyhow::Result<String> {
         let grasp = jittered(base, args.jitter, k);
         let seed = args.seed.unwrap_or(k as u64 + 1);
         bar.set_message(format!("trial {}", k + 1));
-        let robot = SimRobot::new(scene.clone(), SimParams::default(), seed)?;
+        let params = SimParams {
+            safety: if args.real_limits {
+                SafetyParams::default()
+            } else {
+                SafetyParams::simulated()
+            },
+            ..SimParams::default()
+        };
+        let robot = SimRobot::new(scene.clone(), params, seed)?;
         let trial = run_trial(robot, &skill, &grasp, &PlanParams::default())?;
         let o = &trial.outcome;
         factors.push(o.real_time_factor());

@@ -3,6 +3,7 @@
 
 pub mod bench_bandits;
 pub mod bench_grasp;
+pub mod bench_reach;
 pub mod bench_sim;
 pub mod driver;
 pub mod grasp;

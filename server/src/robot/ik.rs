@@ -3,6 +3,7 @@
 use nalgebra::{DMatrix, DVector, Isometry3, Vector6};
 
 use crate::robot::kinematics::ArmChain;
+use crate::robot::model::JointLimit;
 
 /// Pose error (m, with rad mixed in as the error vector is) below which the damping fades out.
 const DAMPING_FADE_ERROR: f64 = 0.01;
@@ -33,6 +34,10 @@ pub struct IkParams {
     /// [`track`] fails if any joint moves more than this between consecutive path samples, which
     /// would mean a flip rather than a smooth motion (default: `0.1 rad`, 10 rad/s at 100 Hz).
     pub max_sample_jump: f64,
+    /// Largest change of any joint from the seed over the whole solve: the joint ranges are
+    /// narrowed to `seed ± max_seed_distance` (rad; default `None`: only the joint limits). A
+    /// solve seeded from the previous sample of a path then cannot leave that sample's branch.
+    pub max_seed_distance: Option<f64>,
 }
 
 impl Default for IkParams {
@@ -47,6 +52,7 @@ impl Default for IkParams {
             posture_gain: 0.3,
             posture_tolerance: 1e-4,
             max_sample_jump: 0.1,
+            max_seed_distance: None,
         }
     }
 }
@@ -136,13 +142,13 @@ fn pose_error(base_from_hand: &Isometry3<f64>, base_from_target: &Isometry3<f64>
 /// posture step, with joints at a limit they would cross removed from the problem.
 fn step(
     chain: &ArmChain,
+    limits: &[JointLimit],
     q: &[f64],
     error: &Vector6<f64>,
     params: &IkParams,
 ) -> (DVector<f64>, DVector<f64>) {
     let n = chain.dof();
     let jacobian = chain.jacobian(q);
-    let limits = chain.limits();
     let mut locked = vec![false; n];
     loop {
         let mut free = DMatrix::from_iterator(6, n, jacobian.iter().copied());
@@ -212,6 +218,24 @@ fn step(
     }
 }
 
+/// The joint ranges a solve from `seed` keeps to: the chain's limits, narrowed to
+/// `seed ± distance` when a distance is given.
+fn ranges(chain: &ArmChain, seed: &[f64], distance: Option<f64>) -> Vec<JointLimit> {
+    let limits = chain.limits();
+    let Some(d) = distance else {
+        return limits;
+    };
+    limits
+        .into_iter()
+        .zip(seed)
+        .map(|(l, q)| JointLimit {
+            lower: l.lower.max(q - d),
+            upper: l.upper.min(q + d),
+            ..l
+        })
+        .collect()
+}
+
 /// Joint positions (rad) that put the hand at `base_from_hand_target` (the palm frame in the base
 /// frame), starting from `q_seed` (rad; clamped into the limits first). Damped least squares on
 /// the pose error, joints clamped into their limits after every step (and a joint at a limit is
@@ -236,6 +260,9 @@ pub fn solve(
         }
     }
     let mut q = chain.clamp(q_seed);
+    let limits = ranges(chain, &q, params.max_seed_distance);
+    let clamp =
+        |q: &[f64]| -> Vec<f64> { q.iter().zip(&limits).map(|(q, l)| l.clamp(*q)).collect() };
     // Best iterate so far by the larger of the two errors relative to their tolerances.
     let mut best: Option<(f64, IkSolution)> = None;
     for iteration in 0..=params.max_iterations {
@@ -257,7 +284,7 @@ pub fn solve(
             }
             break;
         }
-        let (task, posture) = step(chain, &q, &error, params);
+        let (task, posture) = step(chain, &limits, &q, &error, params);
         if reached && posture.amax() < params.posture_tolerance {
             return Ok(solution);
         }
@@ -272,7 +299,7 @@ pub fn solve(
         for (qi, dqi) in q.iter_mut().zip(dq.iter()) {
             *qi += dqi;
         }
-        q = chain.clamp(&q);
+        q = clamp(&q);
     }
     let (_, best) = best.unwrap_or_else(|| unreachable!("at least one iteration is scored"));
     Err(IkError::NotConverged {

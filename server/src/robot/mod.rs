@@ -13,6 +13,7 @@ pub mod remote;
 pub mod reward;
 pub mod safety;
 pub mod sim;
+pub mod timing;
 pub mod trial;
 
 pub use dummy::DummyRobot;

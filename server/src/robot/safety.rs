@@ -44,10 +44,16 @@ impl Default for SafetyParams {
 
 impl SafetyParams {
     /// The simulated arm's limits: its servo follows any set-point, so speed and acceleration
-    /// are bounded only against wild jumps (100 × the URDF speeds, 10⁴ rad/s²; the planned
-    /// reaches of the shipped scenes reach 58 × and 5.9·10³ rad/s² where the inverse kinematics
-    /// changes branch, and 3.4 rad/s on J1/J2 elsewhere — see `server/docs/driver-protocol.md`).
-    /// Joint ranges and the workspace are checked as for a real arm.
+    /// are bounded only against wild jumps (100 × the URDF speeds, 10⁴ rad/s²). Joint ranges
+    /// and the workspace are checked as for a real arm. Not the real limits, because none of
+    /// the planned reaches fits them as planned: over the demonstrated and 300 random grasps
+    /// of each shipped scene (`grasplab bench reach`), the peak speed is 1.4–5.5 × the URDF's
+    /// (median per scene, J2 mostly) and the peak acceleration 80–290 rad/s² against 20, so
+    /// timing them to the real limits ([`crate::robot::timing`]) slows the median reach 4–14 ×
+    /// and would move every learned result; `SimParams::safety = SafetyParams::default()`
+    /// (`grasplab bench sim --real-limits`) runs the simulator that way. Before the continuity
+    /// rule of [`crate::robot::reach::joint_path`], single steps reached 83 × a joint's limit
+    /// and 7.9·10³ rad/s² where the inverse kinematics changed branch (the paddle scenes).
     pub fn simulated() -> Self {
         Self {
             velocity_scale: 100.0,
@@ -327,54 +333,50 @@ impl SafetyLimits {
     }
 
     fn check_rates(&self, m: &ReachMotion<'_>) -> Result<(), SafetyViolation> {
-        let n = m.times.len();
-        // The period of the stream: the first interval, or 1 s for a single set-point.
-        let period = if n > 1 { m.times[1] - m.times[0] } else { 1.0 };
-        // Postures at rest before and after the stream, one period away.
-        let mut times = Vec::with_capacity(n + 2);
-        times.push(m.times[0] - period);
-        times.extend_from_slice(m.times);
-        times.push(m.times[n - 1] + period);
-        let mut q: Vec<&[f64]> = Vec::with_capacity(n + 2);
-        q.push(m.start);
-        q.extend(m.arm.iter().map(Vec::as_slice));
-        q.push(&m.arm[n - 1]);
-        for (j, limit) in self.joints.iter().enumerate() {
-            // At rest before the start.
-            let mut previous = 0.0;
-            for k in 0..times.len() - 1 {
-                let dt = times[k + 1] - times[k];
-                let v = (q[k + 1][j] - q[k][j]) / dt;
-                // Set-point index of the velocity's end (clamped into the stream).
-                let sample = k.min(n - 1);
-                if v.abs() > limit.velocity {
-                    return Err(SafetyViolation::Velocity {
-                        joint: limit.name.clone(),
-                        sample,
-                        time: times[k + 1].min(m.times[n - 1]),
-                        velocity: v.abs(),
-                        limit: limit.velocity,
-                    });
-                }
-                let span = if k == 0 {
-                    dt
-                } else {
-                    (times[k + 1] - times[k - 1]) / 2.0
-                };
-                let a = (v - previous) / span;
-                if a.abs() > limit.acceleration {
-                    return Err(SafetyViolation::Acceleration {
-                        joint: limit.name.clone(),
-                        sample,
-                        time: times[k + 1].min(m.times[n - 1]),
-                        acceleration: a.abs(),
-                        limit: limit.acceleration,
-                    });
-                }
-                previous = v;
+        for r in rates(m.times, m.arm, m.start, self.joints.len()) {
+            let limit = &self.joints[r.joint];
+            if r.velocity.abs() > limit.velocity {
+                return Err(SafetyViolation::Velocity {
+                    joint: limit.name.clone(),
+                    sample: r.sample,
+                    time: r.time,
+                    velocity: r.velocity.abs(),
+                    limit: limit.velocity,
+                });
+            }
+            if r.acceleration.abs() > limit.acceleration {
+                return Err(SafetyViolation::Acceleration {
+                    joint: limit.name.clone(),
+                    sample: r.sample,
+                    time: r.time,
+                    acceleration: r.acceleration.abs(),
+                    limit: limit.acceleration,
+                });
             }
         }
         Ok(())
+    }
+
+    /// The peak speed and acceleration of set-points `arm` at `times` from an arm at rest at
+    /// `start`, relative to these limits, by the finite differences the check uses (the arrays
+    /// must fit together as [`SafetyLimits::check`] requires).
+    pub fn peak_rates(&self, times: &[f64], arm: &[Vec<f64>], start: &[f64]) -> PeakRates {
+        let mut peak = PeakRates::default();
+        for r in rates(times, arm, start, self.joints.len()) {
+            let limit = &self.joints[r.joint];
+            let speed = r.velocity.abs() / limit.velocity;
+            if speed > peak.speed {
+                peak.speed = speed;
+                peak.speed_joint = r.joint;
+            }
+            let acceleration = r.acceleration.abs() / limit.acceleration;
+            if acceleration > peak.acceleration {
+                peak.acceleration = acceleration;
+                peak.acceleration_joint = r.joint;
+                peak.acceleration_step = r.step;
+            }
+        }
+        peak
     }
 
     fn check_workspace(&self, m: &ReachMotion<'_>) -> Result<(), SafetyViolation> {
@@ -400,6 +402,98 @@ impl SafetyLimits {
         }
         Ok(())
     }
+}
+
+/// The peak rates of a motion relative to its limits ([`SafetyLimits::peak_rates`]): a value
+/// above 1 is a violation.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct PeakRates {
+    /// The largest `|v| / velocity limit` over joints and set-points.
+    pub speed: f64,
+    /// The joint (chain index) where it is reached.
+    pub speed_joint: usize,
+    /// The largest `|a| / acceleration limit` over joints and set-points.
+    pub acceleration: f64,
+    /// The joint (chain index) where it is reached.
+    pub acceleration_joint: usize,
+    /// The step where it is reached: `0` into the first set-point from the start, `n` (the
+    /// number of set-points) the final stop.
+    pub acceleration_step: usize,
+}
+
+impl PeakRates {
+    /// Whether both peaks are within their limits.
+    pub fn within(&self) -> bool {
+        self.speed <= 1.0 && self.acceleration <= 1.0
+    }
+
+    /// The least uniform slowdown (factor on every interval of time) that brings both peaks
+    /// within their limits, ≥ 1: speeds fall as `1 / s` and accelerations as `1 / s²` when
+    /// every interval, the rest periods before and after included, is stretched by `s`.
+    pub fn slowdown(&self) -> f64 {
+        self.speed.max(self.acceleration.sqrt()).max(1.0)
+    }
+}
+
+/// One joint's finite-difference rates at one step of a motion (see the module doc).
+struct Rate {
+    joint: usize,
+    /// The step: `0` from the start into the first set-point, `n` the final stop.
+    step: usize,
+    /// Set-point index of the velocity's end (clamped into the stream).
+    sample: usize,
+    /// Its time, s (clamped into the stream).
+    time: f64,
+    /// rad/s.
+    velocity: f64,
+    /// rad/s².
+    acceleration: f64,
+}
+
+/// Every joint's velocity and acceleration, joint by joint and in time order, of set-points
+/// `arm` at `times` from an arm at rest at `start`, with postures at rest one period before the
+/// first set-point and after the last (the period of the stream: the first interval, or 1 s for
+/// a single set-point).
+fn rates<'a>(
+    times: &'a [f64],
+    arm: &'a [Vec<f64>],
+    start: &'a [f64],
+    dof: usize,
+) -> impl Iterator<Item = Rate> + 'a {
+    let n = times.len();
+    let period = if n > 1 { times[1] - times[0] } else { 1.0 };
+    let mut t = Vec::with_capacity(n + 2);
+    t.push(times[0] - period);
+    t.extend_from_slice(times);
+    t.push(times[n - 1] + period);
+    let mut q: Vec<&[f64]> = Vec::with_capacity(n + 2);
+    q.push(start);
+    q.extend(arm.iter().map(Vec::as_slice));
+    q.push(&arm[n - 1]);
+    (0..dof).flat_map(move |j| {
+        let (t, q) = (t.clone(), q.clone());
+        // At rest before the start.
+        let mut previous = 0.0;
+        (0..t.len() - 1).map(move |k| {
+            let dt = t[k + 1] - t[k];
+            let v = (q[k + 1][j] - q[k][j]) / dt;
+            let span = if k == 0 {
+                dt
+            } else {
+                (t[k + 1] - t[k - 1]) / 2.0
+            };
+            let a = (v - previous) / span;
+            previous = v;
+            Rate {
+                joint: j,
+                step: k,
+                sample: k.min(n - 1),
+                time: t[k + 1].min(times[n - 1]),
+                velocity: v,
+                acceleration: a,
+            }
+        })
+    })
 }
 
 #[cfg(test)]

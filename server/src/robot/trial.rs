@@ -164,6 +164,18 @@ pub enum Abort {
         /// Its inverse-kinematics position residual, m.
         position_error: f64,
     },
+    /// The planned hand path can be followed only with a joint jumping between two samples
+    /// (an inverse-kinematics branch change); the trial scores 0, as out of reach.
+    BranchJump {
+        /// The planned sample the jump leads to.
+        sample: usize,
+        /// The joint (chain index).
+        joint: usize,
+        /// The jump, rad.
+        jump: f64,
+        /// The largest step a sample may take, rad.
+        limit: f64,
+    },
 }
 
 /// Everything one trial produced.

@@ -15,6 +15,7 @@ mod grasp_session;
 pub mod landscape;
 pub mod landscape_figures;
 mod prior;
+pub mod reach_survey;
 mod robot_factory;
 mod sessions;
 mod single_trial;

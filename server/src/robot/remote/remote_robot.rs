@@ -17,8 +17,9 @@ use crate::motion::Plan;
 use crate::robot::ik::home_posture;
 use crate::robot::interface::{GraspAttempt, Robot, RobotError, RobotKind, SceneObservation};
 use crate::robot::model::RobotModel;
-use crate::robot::reach::{ReachTolerance, ik_params, joint_path, resample, unreachable_outcome};
+use crate::robot::reach::{ReachTolerance, ik_params, joint_path, unreachable_outcome};
 use crate::robot::safety::{JointSafety, ReachMotion, SafetyLimits, SafetyParams};
+use crate::robot::timing::{TimedReach, fit_reach};
 use crate::robot::trial::TrialOutcome;
 use crate::scene::Scene;
 
@@ -400,9 +401,17 @@ impl Robot for RemoteRobot {
                 ));
             }
         };
-        let (times, arm) = resample(&plan.times, &reach.q, hello.setpoint_rate);
-        let (_, fingers) = resample(&plan.times, &plan.finger_angles, hello.setpoint_rate);
-        self.limits(&hello).check(&ReachMotion {
+        // At the driver's rate, slowed down to the limits both sides allow when it would move
+        // faster (a reach within them is sent as planned), then checked.
+        let limits = self.limits(&hello);
+        let timed = fit_reach(&limits, plan, &reach, &home, hello.setpoint_rate);
+        let TimedReach {
+            times,
+            arm,
+            fingers,
+            ..
+        } = timed;
+        limits.check(&ReachMotion {
             times: &times,
             arm: &arm,
             start: &home,
@@ -472,7 +481,7 @@ mod tests {
         let mut o = crate::robot::reach::unreachable_outcome(
             0.12,
             0.02,
-            crate::robot::reach::OutOfReach {
+            crate::robot::reach::PathError::OutOfReach {
                 sample: 0,
                 position_error: 1.0,
             },

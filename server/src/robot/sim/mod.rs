@@ -19,7 +19,7 @@ use super::ik::home_posture;
 use super::interface::{GraspAttempt, Robot, RobotError, RobotKind, SceneObservation};
 use super::model::RobotModel;
 use super::reach::JointPath;
-use super::safety::{SafetyLimits, SafetyParams};
+use super::safety::SafetyLimits;
 use super::trial::TrialOutcome;
 use crate::motion::Plan;
 use crate::perception::{
@@ -54,7 +54,7 @@ impl SimRobot {
     /// A simulated `model` in `scene`, objects placed for `seed`.
     pub fn with_model(scene: Scene, model: RobotModel, params: SimParams, seed: u64) -> Self {
         let instance = scene.instance(seed);
-        let safety = SafetyLimits::new(model.arm(), &scene, &SafetyParams::simulated());
+        let safety = SafetyLimits::new(model.arm(), &scene, &params.safety);
         Self {
             scene,
             model,

@@ -2,6 +2,7 @@
 //! the sample periods and tolerances the trial works with.
 
 use crate::robot::reward::RewardParams;
+use crate::robot::safety::SafetyParams;
 
 /// How the simulator runs a trial. Every field has a default that the tests and benchmarks use.
 #[derive(Debug, Clone, PartialEq)]
@@ -63,6 +64,9 @@ pub struct SimParams {
     pub sample_period: f64,
     /// Reward formula parameters.
     pub reward: RewardParams,
+    /// The limits every reach is timed to and checked against (default
+    /// [`SafetyParams::simulated`]; [`SafetyParams::default`] for the real PA-10's).
+    pub safety: SafetyParams,
 }
 
 impl Default for SimParams {
@@ -93,6 +97,7 @@ impl Default for SimParams {
             hold_duration: 1.0,
             sample_period: 0.02,
             reward: RewardParams::default(),
+            safety: SafetyParams::simulated(),
         }
     }
 }

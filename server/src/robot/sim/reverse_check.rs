@@ -41,7 +41,7 @@ pub fn reverse_check(
         Ok(path) => path.q,
         Err(out) => {
             // Check the reachable part of the motion only.
-            let reachable = &unreactive.world_from_hand[..out.sample];
+            let reachable = &unreactive.world_from_hand[..out.sample()];
             joint_path(
                 setup.model.arm(),
                 &base_from_world,

@@ -175,32 +175,12 @@ fn invalid_plans_are_refused() {
     ));
 }
 
-/// Peak joint speed as a fraction of the URDF's limit and peak acceleration (rad/s²) of a
-/// reach, by the safety check's finite differences.
-fn peak_rates(robot: &SimRobot, times: &[f64], q: &[Vec<f64>]) -> (f64, f64) {
-    let limits = robot.model().arm().limits();
-    let mut speed: f64 = 0.0;
-    let mut accel: f64 = 0.0;
-    let mut previous = vec![0.0; limits.len()];
-    let mut rows: Vec<&[f64]> = vec![robot.home()];
-    rows.extend(q.iter().map(Vec::as_slice));
-    let dt = times[1] - times[0];
-    for w in rows.windows(2) {
-        for (j, l) in limits.iter().enumerate() {
-            let v = (w[1][j] - w[0][j]) / dt;
-            speed = speed.max(v.abs() / l.velocity);
-            accel = accel.max(((v - previous[j]) / dt).abs());
-            previous[j] = v;
-        }
-    }
-    (speed, accel)
-}
-
 #[test]
-fn the_reaches_of_grasps_across_the_grasp_space_pass_the_simulated_arms_safety_check() {
+fn the_reaches_of_grasps_across_the_grasp_space_fit_the_real_arms_limits_once_timed() {
     use crate::robot::reach::{ReachTolerance, ik_params, joint_path};
     use crate::robot::safety::ReachMotion;
-    let mut worst: (f64, f64) = (0.0, 0.0);
+    use crate::robot::timing::fit_reach;
+    let mut slowest: f64 = 1.0;
     let mut reachable = 0;
     for name in ["wooden-box", "paddle-clutter"] {
         let scene = scene(name);
@@ -208,6 +188,11 @@ fn the_reaches_of_grasps_across_the_grasp_space_pass_the_simulated_arms_safety_c
         let robot = SimRobot::new(scene, SimParams::default(), 1).unwrap();
         let observation = robot.observe().unwrap();
         let space = robot.scene().grasp_space().clone();
+        let real = crate::robot::SafetyLimits::new(
+            robot.model().arm(),
+            robot.scene(),
+            &crate::robot::SafetyParams::default(),
+        );
         // A seeded walk over the grasp space.
         let mut state: u64 = 7;
         for _ in 0..12 {
@@ -239,24 +224,19 @@ fn the_reaches_of_grasps_across_the_grasp_space_pass_the_simulated_arms_safety_c
                 continue;
             };
             reachable += 1;
-            let (s, a) = peak_rates(&robot, &plan.times, &path.q);
-            worst = (worst.0.max(s), worst.1.max(a));
-            robot
-                .safety()
-                .check(&ReachMotion {
-                    times: &plan.times,
-                    arm: &path.q,
-                    start: robot.home(),
-                    world_from_base: robot.scene().world_from_robot_base(),
-                    chain: robot.model().arm(),
-                    lift_height: robot.params().lift_height,
-                })
-                .unwrap_or_else(|e| panic!("{name} {grasp:?}: {e}"));
+            let timed = fit_reach(&real, plan, &path, robot.home(), 100.0);
+            slowest = slowest.max(timed.slowdown);
+            real.check(&ReachMotion {
+                times: &timed.times,
+                arm: &timed.arm,
+                start: robot.home(),
+                world_from_base: robot.scene().world_from_robot_base(),
+                chain: robot.model().arm(),
+                lift_height: robot.params().lift_height,
+            })
+            .unwrap_or_else(|e| panic!("{name} {grasp:?}: {e}"));
         }
     }
-    println!(
-        "{reachable} reachable reaches: peak speed {:.1} × a joint's URDF limit, peak acceleration {:.0} rad/s²",
-        worst.0, worst.1
-    );
+    println!("{reachable} reachable reaches, the slowest slowed {slowest:.2} × to fit");
     assert!(reachable >= 12, "{reachable}");
 }

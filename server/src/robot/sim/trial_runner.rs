@@ -17,6 +17,7 @@ use crate::robot::model::RobotModel;
 use crate::robot::reach::{JointPath, ReachTolerance, ik_params, joint_path, unreachable_outcome};
 use crate::robot::reward::{LiftMeasurement, reward};
 use crate::robot::safety::{ReachMotion, SafetyLimits};
+use crate::robot::timing::fit_reach;
 use crate::robot::trial::{Phase, PhaseSpan, ReverseCheck, Tracking, TrialOutcome, TrialSample};
 use crate::scene::{Scene, SceneInstance};
 
@@ -74,8 +75,9 @@ fn check_plan(plan: &Plan, name: &str) -> Result<(), RobotError> {
 }
 
 /// Runs one trial of `attempt` in a fresh world built from `setup`: the reach solved into joint
-/// set-points and checked against the safety limits (a motion that fails is refused with the
-/// reason, nothing moves), then [`run_reach`].
+/// set-points, slowed down to the arm's speed and acceleration limits if it is faster
+/// ([`fit_reach`]), and checked against the safety limits (a motion that fails is refused with
+/// the reason, nothing moves), then [`run_reach`].
 pub fn run(setup: &TrialSetup<'_>, attempt: &GraspAttempt) -> Result<TrialOutcome, RobotError> {
     let started = Instant::now();
     let plan = &attempt.plan;
@@ -105,7 +107,17 @@ pub fn run(setup: &TrialSetup<'_>, attempt: &GraspAttempt) -> Result<TrialOutcom
             ));
         }
     };
-    run_reach(setup, plan, &reach, reverse, started)
+    // Slowed down to the arm's limits when it would move faster (a reach within them stays as
+    // planned), before the safety check of `run_reach`.
+    let rate = 1.0 / (plan.times[1] - plan.times[0]);
+    let timed = fit_reach(setup.safety, plan, &reach, setup.home, rate);
+    run_reach(
+        setup,
+        &timed.plan(plan),
+        &timed.joint_path(&reach),
+        reverse,
+        started,
+    )
 }
 
 /// The reverse check of the unreactive plan, when the attempt carries one.
