@@ -268,8 +268,15 @@ impl Driver {
     /// Starts `grasplab driver --sim --scene SCENE --bind ADDR` and waits for its listening
     /// line (`ADDR` with port 0 picks a free port).
     pub fn start(scene: &str, addr: &str) -> Self {
+        Self::start_with(scene, addr, &[])
+    }
+
+    /// Like [`start`](Self::start), with more `driver` options (e.g. `--operator-reward`).
+    pub fn start_with(scene: &str, addr: &str, options: &[&str]) -> Self {
         let mut command = Command::new(binary());
-        command.args(["driver", "--sim", "--scene", scene, "--bind", addr]);
+        command
+            .args(["driver", "--sim", "--scene", scene, "--bind", addr])
+            .args(options);
         let (child, mut stdout, url) = spawn_listening(command, "grasplab driver listening on ");
         std::thread::spawn(move || std::io::copy(&mut stdout, &mut std::io::sink()));
         Self { child, url }

@@ -275,3 +275,172 @@ fn a_driver_that_breaks_the_protocol_fails_the_trial_with_a_clear_reason_and_tel
         assert!(e["message"].as_str().unwrap().contains("driver"), "{e}");
     }
 }
+
+/// Polls `GET path` until `done` holds for the answer.
+fn wait_for(s: &Server, path: &str, what: &str, done: impl Fn(&Value) -> bool) -> Value {
+    let deadline = Instant::now() + Duration::from_secs(60);
+    loop {
+        let (status, v) = s.get(path);
+        assert_eq!(status, 200, "{v}");
+        if done(&v) {
+            return v;
+        }
+        assert!(Instant::now() < deadline, "{what}: {v}");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}
+
+/// Reads the session's event frames until one of `kind` arrives.
+fn next_event(
+    socket: &mut tungstenite::WebSocket<tungstenite::stream::MaybeTlsStream<std::net::TcpStream>>,
+    kind: &str,
+) -> Value {
+    loop {
+        match socket.read().expect("an event frame") {
+            Message::Text(text) => {
+                let v: Value = serde_json::from_str(text.as_str()).unwrap();
+                if v["type"] == kind {
+                    return v;
+                }
+            }
+            Message::Close(frame) => panic!("closed: {frame:?}"),
+            _ => {}
+        }
+    }
+}
+
+#[test]
+fn a_driver_without_a_measured_reward_lets_the_operator_enter_it_through_runs_stops_and_restarts() {
+    let driver = Driver::start_with("wooden-box", "127.0.0.1:0", &["--operator-reward"]);
+    let data = tempfile::tempdir().unwrap();
+    let s = Server::start(data.path());
+    let session = create(
+        &s,
+        json!({"scene": "wooden-box", "seed": 4, "backend": "remote", "driver": driver.url}),
+    );
+    let id = session["id"].as_str().unwrap().to_owned();
+    let url = format!(
+        "{}/api/sessions/{id}/events",
+        s.url.replacen("http", "ws", 1)
+    );
+    let (mut socket, _) = tungstenite::connect(url).expect("WebSocket handshake");
+    let prior = observations(&s, &session);
+
+    // A single trial: committed without a reward, announced, the learner not told.
+    let first = trial(&s, &session);
+    assert_eq!(
+        (
+            first["awaiting_reward"].as_bool(),
+            first["reward"].as_f64(),
+            first["observation_seq"].as_i64()
+        ),
+        (Some(true), Some(0.0), Some(-1)),
+        "{first}"
+    );
+    assert!(first["failure"].is_null(), "{first}");
+    let event = next_event(&mut socket, "trial_awaiting_reward");
+    assert_eq!(event["trial"]["n"], 1, "{event}");
+    println!(
+        "trial 1 awaits the operator; the driver measured: lifted {}, rise {:.4} m, held {}",
+        first["lifted"], first["object_rise"], first["held_at_end"]
+    );
+    assert_eq!(observations(&s, &session), prior);
+    let (_, view) = s.get(&format!("/api/sessions/{id}"));
+    assert_eq!(view["awaiting_reward"], 1, "{view}");
+
+    // Bad rewards are refused by name and change nothing; nothing else starts meanwhile.
+    let reward_path = |n: &str| format!("/api/sessions/{id}/trials/{n}/reward");
+    for (n, body, status) in [
+        ("1", &b"{\"reward\": NaN}"[..], 400),
+        ("1", b"{\"reward\": \"0.5\"}", 422),
+        ("1", b"{}", 422),
+        ("1", b"{\"reward\": 0.5, \"extra\": 1}", 422),
+        ("1", b"{\"reward\": 1.5}", 422),
+        ("1", b"{\"reward\": -0.01}", 422),
+        ("2", b"{\"reward\": 0.5}", 404),
+        ("0", b"{\"reward\": 0.5}", 404),
+        ("x", b"{\"reward\": 0.5}", 404),
+    ] {
+        let (got, e) = s.raw("POST", &reward_path(n), Some(body));
+        let text = String::from_utf8_lossy(body);
+        assert_eq!(got, status, "trial {n}, {text}: {e}");
+        assert!(e["error"].is_string() && e["message"].is_string(), "{e}");
+    }
+    let (status, e) = s.post(
+        "/api/sessions/nope/trials/1/reward",
+        &json!({"reward": 0.5}),
+    );
+    assert_eq!(status, 404, "{e}");
+    let (status, e) = s.post(&format!("/api/sessions/{id}/trials"), &json!({}));
+    assert_eq!(status, 409, "{e}");
+    assert!(e["message"].as_str().unwrap().contains("reward"), "{e}");
+    let (status, e) = s.post(&format!("/api/sessions/{id}/runs"), &json!({"trials": 2}));
+    assert_eq!(status, 409, "{e}");
+    let (_, trials) = s.get(&format!("/api/sessions/{id}/trials"));
+    assert_eq!(trials["total"], 1, "{trials}");
+    assert_eq!(trials["trials"][0]["awaiting_reward"], true);
+    assert_eq!(observations(&s, &session), prior);
+
+    // The operator's reward completes it: told, committed, announced; once only.
+    let (status, done) = s.post(&reward_path("1"), &json!({"reward": 0.8}));
+    assert_eq!(status, 200, "{done}");
+    assert_eq!(
+        (done["reward"].as_f64(), done["awaiting_reward"].as_bool()),
+        (Some(0.8), Some(false))
+    );
+    assert!(done["reward_entered_at"].is_string(), "{done}");
+    assert_eq!(done["observation_seq"].as_i64(), Some(prior as i64));
+    let event = next_event(&mut socket, "trial_finished");
+    assert_eq!(event["trial"]["reward"], 0.8, "{event}");
+    assert_eq!(observations(&s, &session), prior + 1);
+    let (status, e) = s.post(&reward_path("1"), &json!({"reward": 0.1}));
+    assert_eq!(status, 409, "{e}");
+    assert_eq!(observations(&s, &session), prior + 1);
+
+    // A background run waits for each reward and shows it in its progress.
+    let (status, run) = s.post(&format!("/api/sessions/{id}/runs"), &json!({"trials": 3}));
+    assert_eq!(status, 202, "{run}");
+    let run_path = format!("/api/sessions/{id}/runs/{}", run["id"].as_str().unwrap());
+    let waiting = wait_for(&s, &run_path, "waiting for trial 2", |r| {
+        r["awaiting_reward"] == 2
+    });
+    assert_eq!(
+        (waiting["state"].as_str(), waiting["completed"].as_u64()),
+        (Some("running"), Some(1))
+    );
+    let (status, done) = s.post(&reward_path("2"), &json!({"reward": 0.25}));
+    assert_eq!(status, 200, "{done}");
+    wait_for(&s, &run_path, "waiting for trial 3", |r| {
+        r["awaiting_reward"] == 3
+    });
+
+    // The emergency stop ends the waiting run; the trial keeps waiting.
+    let (status, stop) = s.post("/api/robot/estop", &json!({}));
+    assert_eq!(status, 200, "{stop}");
+    let ended = wait_for(&s, &run_path, "the run ending", |r| r["state"] != "running");
+    assert_eq!(ended["state"], "stopped", "{ended}");
+    assert!(ended["awaiting_reward"].is_null(), "{ended}");
+    assert_eq!(observations(&s, &session), prior + 2);
+
+    // A restart (SIGKILL) keeps it waiting: its reward is entered after.
+    drop(socket);
+    s.kill();
+    let s = Server::start(data.path());
+    let (_, view) = s.get(&format!("/api/sessions/{id}"));
+    assert_eq!(view["awaiting_reward"], 3, "{view}");
+    let (_, t3) = s.get(&format!("/api/sessions/{id}/trials/3"));
+    assert_eq!(t3["awaiting_reward"], true, "{t3}");
+    let (status, done) = s.post(&reward_path("3"), &json!({"reward": 1.0}));
+    assert_eq!(status, 200, "{done}");
+    assert_eq!(observations(&s, &session), prior + 3);
+    let (_, view) = s.get(&format!("/api/sessions/{id}"));
+    assert!(view["awaiting_reward"].is_null(), "{view}");
+    let (_, trials) = s.get(&format!("/api/sessions/{id}/trials"));
+    let rewards: Vec<f64> = trials["trials"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|t| t["reward"].as_f64().unwrap())
+        .collect();
+    assert_eq!(rewards, [0.8, 0.25, 1.0]);
+}

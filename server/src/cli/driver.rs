@@ -30,6 +30,10 @@ pub struct DriverArgs {
     /// Silence from the server after which the arm stops, s.
     #[arg(long, default_value_t = 0.5)]
     pub watchdog: f64,
+    /// Withhold the measured reward (`reward: null` in every result): the session waits for
+    /// the operator to enter it (`POST /api/sessions/{id}/trials/{n}/reward` or the dashboard).
+    #[arg(long)]
+    pub operator_reward: bool,
     /// Directory of the shipped scenes (default: the repository's scenes/).
     #[arg(long)]
     pub scenes_dir: Option<PathBuf>,
@@ -59,6 +63,7 @@ pub fn driver(args: &DriverArgs) -> anyhow::Result<()> {
     std::io::stdout().flush()?;
     let params = DriverParams {
         watchdog_timeout: args.watchdog,
+        operator_reward: args.operator_reward,
         ..DriverParams::default()
     };
     serve(listener, Arc::new(robot), urdf, params);

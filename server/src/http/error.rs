@@ -85,7 +85,9 @@ impl From<SessionError> for ApiError {
         match e {
             SessionError::NotFound(m) => Self::new(StatusCode::NOT_FOUND, "not_found", m),
             SessionError::Invalid(m) => Self::invalid(m),
-            SessionError::Busy(m) => Self::new(StatusCode::CONFLICT, "conflict", m),
+            SessionError::Busy(m) | SessionError::Conflict(m) => {
+                Self::new(StatusCode::CONFLICT, "conflict", m)
+            }
             SessionError::Trial(m) => Self::new(
                 StatusCode::INTERNAL_SERVER_ERROR,
                 "trial_failed",

@@ -130,6 +130,7 @@ fn routes() -> OpenApiRouter<AppState> {
         .routes(routes!(sessions::get_session, sessions::delete_session))
         .routes(routes!(sessions::run_trial, sessions::list_trials))
         .routes(routes!(sessions::get_trial))
+        .routes(routes!(sessions::enter_reward))
         .routes(routes!(sessions::start_run))
         .routes(routes!(sessions::get_run))
         .routes(routes!(sessions::stop_run))
@@ -273,6 +274,7 @@ mod tests {
             "/api/sessions/{id}",
             "/api/sessions/{id}/trials",
             "/api/sessions/{id}/trials/{n}",
+            "/api/sessions/{id}/trials/{n}/reward",
             "/api/sessions/{id}/runs",
             "/api/sessions/{id}/runs/{run}",
             "/api/sessions/{id}/runs/{run}/stop",

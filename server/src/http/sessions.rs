@@ -114,6 +114,9 @@ pub struct RunOut {
     pub ended_at: Option<String>,
     /// Why it failed.
     pub error: Option<String>,
+    /// The trial the run waits for the operator's reward of (`POST
+    /// /api/sessions/{id}/trials/{n}/reward`), while it does; null otherwise.
+    pub awaiting_reward: Option<u32>,
 }
 
 /// A session.
@@ -144,6 +147,9 @@ pub struct SessionOut {
     pub learner: SessionLearnerIn,
     /// Committed trials.
     pub trials: u32,
+    /// The trial that awaits the operator's reward, if one does (then no other trial starts
+    /// until it is entered); null otherwise.
+    pub awaiting_reward: Option<u32>,
     /// The active run, if any.
     pub active_run: Option<String>,
     /// Every run, oldest first.
@@ -244,6 +250,22 @@ pub struct TrialOut {
     /// error, an emergency stop) or the safety check refused its motion: the learner was not
     /// told, `reward` is 0 and the measurements false by convention. Null for a trial that ran.
     pub failure: Option<String>,
+    /// The robot measured no reward and the trial awaits the operator's (`POST
+    /// /api/sessions/{id}/trials/{n}/reward`): `reward` is 0 and the learner is not told until
+    /// then; the measurements (`lifted`, `object_rise`, `held_at_end`, `dropped`) are the
+    /// robot's.
+    pub awaiting_reward: bool,
+    /// When the operator entered the reward (RFC 3339 UTC); null when the robot measured it.
+    pub reward_entered_at: Option<String>,
+}
+
+/// Body of `POST /api/sessions/{id}/trials/{n}/reward`.
+#[derive(Debug, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct EnterRewardRequest {
+    /// The operator's reward, in [0, 1].
+    #[schema(minimum = 0.0, maximum = 1.0)]
+    pub reward: f64,
 }
 
 /// One trial with its trajectories.
@@ -295,6 +317,7 @@ pub(super) fn run_out(r: &RunView) -> RunOut {
         started_at: r.started_at.clone(),
         ended_at: r.ended_at.clone(),
         error: r.error.clone(),
+        awaiting_reward: r.awaiting_reward,
     }
 }
 
@@ -320,6 +343,7 @@ fn session_out(v: &SessionView) -> SessionOut {
             kernel_widths: l.kernel_widths.clone(),
         },
         trials: v.trials,
+        awaiting_reward: v.awaiting_reward,
         active_run: v.active_run.as_ref().map(|r| r.to_string()),
         runs: v.runs.iter().map(run_out).collect(),
         recording: v.recording.as_ref().map(|p| p.display().to_string()),
@@ -364,6 +388,8 @@ fn trial_out(t: &TrialRecord) -> TrialOut {
         },
         created_at: t.created_at.clone(),
         failure: t.failure.clone(),
+        awaiting_reward: t.awaiting_reward,
+        reward_entered_at: t.reward_entered_at.clone(),
     }
 }
 
@@ -441,11 +467,13 @@ pub async fn delete_session(
 
 /// Run one trial (ask → observe → plan → execute → tell → commit) and return it once committed.
 /// A trial a robot fault interrupted, or whose motion the safety check refused, is committed
-/// as failed (`failure` says why) and its learner is not told.
+/// as failed (`failure` says why) and its learner is not told. A trial whose robot measured no
+/// reward is committed with `awaiting_reward` set; the learner is told the operator's reward
+/// (`POST /api/sessions/{id}/trials/{n}/reward`).
 #[utoipa::path(post, path = "/api/sessions/{id}/trials", tag = "sessions",
     params(("id" = String, Path, description = "Session id", pattern = "^[A-Za-z0-9_-]{1,64}$")),
     responses((status = 201, body = TrialOut), (status = 404, body = ErrorBody),
-              (status = 409, description = "A run is active", body = ErrorBody),
+              (status = 409, description = "A run is active, or a trial awaits the operator's reward", body = ErrorBody),
               (status = 500, description = "The trial could not run; nothing was committed", body = ErrorBody)))]
 pub async fn run_trial(
     State(state): State<AppState>,
@@ -516,12 +544,41 @@ pub async fn get_trial(
     }))
 }
 
+/// Enter the operator's reward of a trial that awaits it (the robot measured none): the learner
+/// is told, the trial is committed with the reward, and a run waiting for it continues.
+#[utoipa::path(post, path = "/api/sessions/{id}/trials/{n}/reward", tag = "sessions",
+    params(("id" = String, Path, description = "Session id", pattern = "^[A-Za-z0-9_-]{1,64}$"),
+           ("n" = u32, Path, description = "Trial number, from 1", minimum = 1)),
+    request_body = EnterRewardRequest,
+    responses((status = 200, description = "The trial, completed", body = TrialOut),
+              (status = 404, body = ErrorBody),
+              (status = 409, description = "The trial does not await a reward (it has one, or it \
+               failed); nothing changed", body = ErrorBody),
+              (status = 422, description = "The reward is not in [0, 1]; nothing changed", body = ErrorBody)))]
+pub async fn enter_reward(
+    State(state): State<AppState>,
+    Path((id, n)): Path<(String, String)>,
+    ApiJson(req): ApiJson<EnterRewardRequest>,
+) -> Result<Json<TrialOut>, ApiError> {
+    let id = SessionId::parse(&id)?;
+    let n: u32 = n.parse().map_err(|_| {
+        ApiError::new(
+            StatusCode::NOT_FOUND,
+            "not_found",
+            format!("trial {n:?} is not a trial number"),
+        )
+    })?;
+    let session = state.sessions.get(&id)?;
+    let trial = tokio::task::spawn_blocking(move || session.enter_reward(n, req.reward)).await??;
+    Ok(Json(trial_out(&trial)))
+}
+
 /// Start a background run of trials on a thread of its own (one run per session at a time).
 #[utoipa::path(post, path = "/api/sessions/{id}/runs", tag = "sessions",
     params(("id" = String, Path, description = "Session id", pattern = "^[A-Za-z0-9_-]{1,64}$")),
     request_body = StartRunRequest,
     responses((status = 202, description = "Started", body = RunOut), (status = 404, body = ErrorBody),
-              (status = 409, description = "A run is active already", body = ErrorBody),
+              (status = 409, description = "A run is active already, or a trial awaits the operator's reward", body = ErrorBody),
               (status = 422, body = ErrorBody)))]
 pub async fn start_run(
     State(state): State<AppState>,
@@ -737,9 +794,10 @@ pub async fn get_ecvd(
 
 /// The session's events as a WebSocket of JSON text frames, each an object with a `type`:
 /// `trial_started` {session, n, run}, `trial_finished` {session, trial: the trial summary},
-/// `trial_failed` {session, n, error}, `learner_updated` {session, learner, observations,
-/// best_mean}, `run_progress` {session, run, completed, requested, state}, `session_state`
-/// {session, state}. No trajectories. A client that falls 256 events behind, or takes over 5 s
+/// `trial_awaiting_reward` {session, trial: the summary of a committed trial whose reward the
+/// operator is to enter}, `trial_failed` {session, n, error}, `learner_updated` {session,
+/// learner, observations, best_mean}, `run_progress` {session, run, completed, requested,
+/// state, awaiting_reward}, `session_state` {session, state}. No trajectories. A client that falls 256 events behind, or takes over 5 s
 /// to take one frame, is closed (code 1008); the session never waits for it.
 #[utoipa::path(get, path = "/api/sessions/{id}/events", tag = "sessions",
     params(("id" = String, Path, description = "Session id", pattern = "^[A-Za-z0-9_-]{1,64}$"),

@@ -149,6 +149,7 @@ impl Robot for DummyRobot {
             trial_time: t_end - plan.times[0],
             wall_time: started.elapsed().as_secs_f64(),
             steps: 0,
+            awaits_operator: false,
         })
     }
 

@@ -134,6 +134,7 @@ pub fn unreachable_outcome(
         trial_time: 0.0,
         wall_time: started.elapsed().as_secs_f64(),
         steps: 0,
+        awaits_operator: false,
     }
 }
 

@@ -199,6 +199,11 @@ pub struct TrialOutcome {
     pub wall_time: f64,
     /// Physics steps taken (0 for backends without physics).
     pub steps: usize,
+    /// The backend measured no reward: a person judges the trial and enters it (a driver's
+    /// `result` with `reward: null`); `reward` is 0 until then. The measurements (`lift`, …)
+    /// are what the backend did measure.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub awaits_operator: bool,
 }
 
 impl TrialOutcome {

@@ -15,6 +15,10 @@ pub enum SessionError {
     /// The session is busy (a background run is active, or a trial is running); nothing changed.
     #[error("{0}")]
     Busy(String),
+    /// The request does not fit the state of what it names (a reward for a trial that has one
+    /// already, or that failed); nothing changed.
+    #[error("{0}")]
+    Conflict(String),
     /// A trial could not run (the robot failed to observe, or the planner refused); nothing was
     /// committed.
     #[error("trial failed: {0}")]

@@ -28,6 +28,15 @@ pub enum SessionEvent {
         /// The committed trial.
         trial: Box<TrialRecord>,
     },
+    /// A trial was committed without a reward: the robot measured none, and the trial awaits
+    /// the operator's (`POST /api/sessions/{id}/trials/{n}/reward`); the learner is told then,
+    /// and `trial_finished` follows.
+    TrialAwaitingReward {
+        /// The session.
+        session: String,
+        /// The committed trial: what the robot measured, `awaiting_reward` set.
+        trial: Box<TrialRecord>,
+    },
     /// A trial could not run (observation or planning failed); nothing was committed.
     TrialFailed {
         /// The session.
@@ -60,6 +69,8 @@ pub enum SessionEvent {
         requested: u32,
         /// `running`, `finished`, `stopped` or `failed`.
         state: String,
+        /// The trial a running run waits for the operator's reward of, while it does.
+        awaiting_reward: Option<u32>,
     },
     /// The session became busy or idle.
     SessionState {

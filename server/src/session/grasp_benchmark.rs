@@ -868,6 +868,8 @@ mod tests {
             },
             created_at: String::new(),
             failure: None,
+            awaiting_reward: false,
+            reward_entered_at: None,
         }
     }
 

@@ -3,8 +3,8 @@
 //! how, the robot returns a reward, the learner is told — one trial at a time.
 
 use std::sync::atomic::{AtomicBool, AtomicU32, Ordering};
-use std::sync::{Arc, Mutex, MutexGuard};
-use std::time::Instant;
+use std::sync::{Arc, Condvar, Mutex, MutexGuard};
+use std::time::{Duration, Instant};
 
 use tokio::sync::broadcast;
 
@@ -68,6 +68,9 @@ pub struct GraspUpload {
 /// Grid points per axis of the merit landscape (grasp x against y) logged per trial.
 const MERIT_RESOLUTION: usize = 32;
 
+/// How often a run waiting for the operator's reward looks at its stop flag.
+const REWARD_POLL: Duration = Duration::from_millis(50);
+
 /// A run's state as stored and shown.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum RunState {
@@ -125,6 +128,8 @@ pub struct RunView {
     pub ended_at: Option<String>,
     /// Why it failed.
     pub error: Option<String>,
+    /// The trial the run waits for the operator's reward of, while it does.
+    pub awaiting_reward: Option<u32>,
 }
 
 /// A read-only view of a session.
@@ -157,6 +162,8 @@ pub struct SessionView {
     pub rerun_url: Option<String>,
     /// The scene's measured oracle (best re-evaluated mean reward), when one is known.
     pub oracle: Option<Oracle>,
+    /// The trial that waits for the operator's reward, if one does (at most one at a time).
+    pub awaiting_reward: Option<u32>,
 }
 
 struct ActiveRun {
@@ -183,6 +190,12 @@ pub struct GraspSession {
     robot: Mutex<Box<dyn Robot>>,
     /// Trials committed so far (the next is `committed + 1`); written only under `robot`.
     committed: AtomicU32,
+    /// The committed trial that waits for the operator's reward, if any. While one waits no
+    /// other trial starts, so it is always the last committed one. Entering the reward holds
+    /// this lock from the check to the commit, so a reward is entered once.
+    awaiting: Mutex<Option<u32>>,
+    /// Signalled when the awaited reward was entered (a run waits on it with `awaiting`).
+    reward_entered: Condvar,
     active: Mutex<Option<ActiveRun>>,
     runs: Mutex<Vec<RunView>>,
     recording: Option<SessionRecording>,
@@ -198,6 +211,8 @@ pub(super) struct SessionParts {
     pub skill: GraspSkill,
     pub robot: Box<dyn Robot>,
     pub committed: u32,
+    /// The last committed trial, when it waits for the operator's reward.
+    pub awaiting: Option<u32>,
     pub runs: Vec<RunView>,
     pub recording: Option<SessionRecording>,
     pub oracle: Option<Oracle>,
@@ -227,6 +242,8 @@ impl GraspSession {
             events,
             robot: Mutex::new(parts.robot),
             committed: AtomicU32::new(parts.committed),
+            awaiting: Mutex::new(parts.awaiting),
+            reward_entered: Condvar::new(),
             active: Mutex::new(None),
             runs: Mutex::new(parts.runs),
             recording: parts.recording,
@@ -286,6 +303,7 @@ impl GraspSession {
                 .and_then(|r| r.grpc_url())
                 .map(str::to_owned),
             oracle: self.oracle.clone(),
+            awaiting_reward: *lock(&self.awaiting),
         }
     }
 
@@ -323,6 +341,7 @@ impl GraspSession {
     ) -> Result<TrialRecord, SessionError> {
         let started = Instant::now();
         let robot = lock(&self.robot);
+        self.refuse_while_awaiting()?;
         let n = self.committed.load(Ordering::SeqCst) + 1;
         self.emit(SessionEvent::TrialStarted {
             session: self.id.to_string(),
@@ -331,6 +350,13 @@ impl GraspSession {
         });
         let result = self.attempt(robot.as_ref(), n, run, started, chosen);
         match &result {
+            Ok(record) if record.awaiting_reward => {
+                self.committed.store(n, Ordering::SeqCst);
+                self.emit(SessionEvent::TrialAwaitingReward {
+                    session: self.id.to_string(),
+                    trial: Box::new(record.clone()),
+                });
+            }
             Ok(record) => {
                 self.committed.store(n, Ordering::SeqCst);
                 self.emit(SessionEvent::TrialFinished {
@@ -418,8 +444,17 @@ impl GraspSession {
         let pass_time = t.elapsed().as_secs_f64();
         let outcome = &executed.outcome;
         let t = Instant::now();
-        let view = self.learners.tell(&self.learner, &grasp, outcome.reward)?;
-        let observation_seq = view.observations.last().map_or(-1, |o| o.seq);
+        // Without a measured reward there is nothing to tell yet: the operator's reward is told
+        // when it is entered (`enter_reward`).
+        let told = if outcome.awaits_operator {
+            None
+        } else {
+            Some(self.learners.tell(&self.learner, &grasp, outcome.reward)?)
+        };
+        let observation_seq = told
+            .as_ref()
+            .and_then(|v| v.observations.last())
+            .map_or(-1, |o| o.seq);
         let trajectories = TrialTrajectories::new(
             &executed.planned.attempt.plan,
             executed.planned.attempt.unreactive_plan.as_ref(),
@@ -463,6 +498,8 @@ impl GraspSession {
             },
             created_at: now_rfc3339(),
             failure: None,
+            awaiting_reward: outcome.awaits_operator,
+            reward_entered_at: None,
         };
         // The commit's own duration cannot be inside what it commits; it is the tell's.
         record.timings.commit = t.elapsed().as_secs_f64();
@@ -479,9 +516,87 @@ impl GraspSession {
             TRAJECTORY_ENCODING,
             &trajectories.encode(),
         )?;
+        if record.awaiting_reward {
+            // Set before anyone hears of the trial, so that its reward can be entered at once.
+            *lock(&self.awaiting) = Some(n);
+        }
         if let Some(recording) = &self.recording {
             self.record(recording, n, &executed, &selection, &candidates);
         }
+        if let Some(view) = told {
+            self.emit(SessionEvent::LearnerUpdated {
+                session: self.id.to_string(),
+                learner: self.learner.to_string(),
+                observations: view.observations.len(),
+                best_mean: view.best.map(|(_, mean)| mean),
+            });
+        }
+        Ok(record)
+    }
+
+    /// Refuses a new trial while one waits for the operator's reward: the learner must hear of
+    /// it before it chooses again.
+    fn refuse_while_awaiting(&self) -> Result<(), SessionError> {
+        match *lock(&self.awaiting) {
+            Some(n) => Err(SessionError::Busy(format!(
+                "trial {n} of session {} awaits the operator's reward; enter it first \
+                 (POST /api/sessions/{}/trials/{n}/reward)",
+                self.id, self.id
+            ))),
+            None => Ok(()),
+        }
+    }
+
+    /// The operator's reward for trial `n`, which awaits it: the learner is told, the trial is
+    /// committed with the reward, and a run waiting for it continues. Refused, with nothing
+    /// changed, for a reward outside [0, 1], an unknown trial, or a trial that does not await
+    /// a reward (it has one, or it failed).
+    pub fn enter_reward(&self, n: u32, reward: f64) -> Result<TrialRecord, SessionError> {
+        if !(reward.is_finite() && (0.0..=1.0).contains(&reward)) {
+            return Err(SessionError::Invalid(format!(
+                "reward: {reward} is not in [0, 1]"
+            )));
+        }
+        // Held to the end: a second reward for the same trial waits, then finds it done.
+        let mut awaiting = lock(&self.awaiting);
+        let mut record = self.stored_trial(n)?;
+        if *awaiting != Some(n) || !record.awaiting_reward {
+            return Err(SessionError::Conflict(match &record.failure {
+                Some(f) => format!("trial {n} failed ({f}); it has no reward to enter"),
+                None => format!(
+                    "trial {n} has its reward already ({}); it does not await one",
+                    record.reward
+                ),
+            }));
+        }
+        let t = Instant::now();
+        // As for a measured reward: the learner's observation is committed before the trial,
+        // so a crash between the two leaves a trial still awaiting (the operator enters it
+        // again), never a completed trial the learner was not told.
+        let view = self.learners.tell(&self.learner, &record.grasp, reward)?;
+        record.reward = reward;
+        record.awaiting_reward = false;
+        record.reward_entered_at = Some(now_rfc3339());
+        record.observation_seq = view.observations.last().map_or(-1, |o| o.seq);
+        record.timings.commit += t.elapsed().as_secs_f64();
+        let summary = serde_json::to_string(&record).expect("plain data serialises");
+        if !self
+            .store
+            .update_trial(self.id.as_str(), n, reward, &summary)?
+        {
+            return Err(SessionError::NotFound(format!(
+                "session {} has no trial {n} (deleted meanwhile)",
+                self.id
+            )));
+        }
+        *awaiting = None;
+        drop(awaiting);
+        self.reward_entered.notify_all();
+        tracing::info!(session = %self.id, n, reward, "operator's reward entered");
+        self.emit(SessionEvent::TrialFinished {
+            session: self.id.to_string(),
+            trial: Box::new(record.clone()),
+        });
         self.emit(SessionEvent::LearnerUpdated {
             session: self.id.to_string(),
             learner: self.learner.to_string(),
@@ -489,6 +604,37 @@ impl GraspSession {
             best_mean: view.best.map(|(_, mean)| mean),
         });
         Ok(record)
+    }
+
+    /// Waits until trial `n`'s reward is entered (true) or the run is asked to stop (false).
+    fn wait_for_reward(&self, n: u32, stop: &AtomicBool) -> bool {
+        let mut awaiting = lock(&self.awaiting);
+        while *awaiting == Some(n) {
+            if stop.load(Ordering::SeqCst) {
+                return false;
+            }
+            awaiting = self
+                .reward_entered
+                .wait_timeout(awaiting, REWARD_POLL)
+                .unwrap_or_else(|e| e.into_inner())
+                .0;
+        }
+        true
+    }
+
+    /// One committed trial's summary (read from the store: trial `n` may be committed a moment
+    /// before the count says so).
+    fn stored_trial(&self, n: u32) -> Result<TrialRecord, SessionError> {
+        let not_found = || SessionError::NotFound(format!("session {} has no trial {n}", self.id));
+        let offset = n.checked_sub(1).ok_or_else(not_found)?;
+        let row = self
+            .store
+            .trials(self.id.as_str(), offset, 1)?
+            .into_iter()
+            .next()
+            .filter(|r| r.n == n)
+            .ok_or_else(not_found)?;
+        decode_summary(&row.summary, n)
     }
 
     /// Commits a trial a robot fault interrupted (or whose motion was refused) as failed with
@@ -524,6 +670,8 @@ impl GraspSession {
             },
             created_at: now_rfc3339(),
             failure: Some(f.reason),
+            awaiting_reward: false,
+            reward_entered_at: None,
         };
         self.store.insert_trial(
             &TrialRow {
@@ -633,6 +781,9 @@ impl GraspSession {
                 self.id, active.id
             )));
         }
+        if grasps.iter().any(|g| g.reward.is_none()) {
+            self.refuse_while_awaiting()?;
+        }
         let rewarded: Vec<DemonstratedGrasp> = grasps
             .iter()
             .filter_map(|g| {
@@ -672,6 +823,7 @@ impl GraspSession {
                 self.id, a.id
             )));
         }
+        self.refuse_while_awaiting()?;
         let id = RunId::random();
         let record = RunRecord {
             id: id.to_string(),
@@ -697,6 +849,7 @@ impl GraspSession {
             started_at: record.started_at,
             ended_at: None,
             error: None,
+            awaiting_reward: None,
         };
         lock(&self.runs).push(view.clone());
         drop(active);
@@ -742,12 +895,32 @@ impl GraspSession {
                         );
                         break;
                     }
+                    if record.awaiting_reward {
+                        self.update_run(&id, |r| r.awaiting_reward = Some(record.n));
+                        self.emit(SessionEvent::RunProgress {
+                            session: self.id.to_string(),
+                            run: id.to_string(),
+                            completed,
+                            requested: trials,
+                            state: RunState::Running.as_str().into(),
+                            awaiting_reward: Some(record.n),
+                        });
+                        let entered = self.wait_for_reward(record.n, &stop);
+                        self.update_run(&id, |r| r.awaiting_reward = None);
+                        // A stop (or an emergency stop) while waiting ends the run; the trial
+                        // keeps waiting for its reward, which can be entered later.
+                        if !entered {
+                            end = (RunState::Stopped, None);
+                            break;
+                        }
+                    }
                     self.emit(SessionEvent::RunProgress {
                         session: self.id.to_string(),
                         run: id.to_string(),
                         completed,
                         requested: trials,
                         state: RunState::Running.as_str().into(),
+                        awaiting_reward: None,
                     });
                 }
                 Err(e) => {
@@ -786,6 +959,7 @@ impl GraspSession {
             completed,
             requested,
             state: state.as_str().into(),
+            awaiting_reward: None,
         });
         self.emit(SessionEvent::SessionState {
             session: self.id.to_string(),
@@ -866,6 +1040,7 @@ pub(super) fn stored_runs(store: &Store, session_id: &str) -> Result<Vec<RunView
                 started_at: r.started_at,
                 ended_at: r.ended_at,
                 error: r.error,
+                awaiting_reward: None,
             })
         })
         .collect()

@@ -125,10 +125,12 @@ impl Sessions {
                 trial_seed(record.seed, 1),
             )
             .map_err(|e| SessionError::Setup(e.to_string()))?;
+        let committed = self.store.trial_count(&record.id)?;
         let parts = SessionParts {
             recording: self.recording(&record, &scene, robot.as_ref()),
             oracle: self.oracle(&record.scene),
-            committed: self.store.trial_count(&record.id)?,
+            awaiting: awaiting_trial(&self.store, &record.id, committed)?,
+            committed,
             runs: stored_runs(&self.store, &record.id)?,
             record,
             backend,
@@ -293,6 +295,7 @@ impl Sessions {
                 skill,
                 robot,
                 committed: 0,
+                awaiting: None,
                 runs: Vec::new(),
             },
             self.store.clone(),
@@ -378,6 +381,25 @@ impl Sessions {
     pub fn learner(&self, id: &SessionId) -> Result<LearnerId, SessionError> {
         Ok(self.get(id)?.learner().clone())
     }
+}
+
+/// The last of a stored session's `committed` trials when it awaits the operator's reward: a
+/// restart keeps it waiting. (Only the last can: no trial starts while one waits.)
+fn awaiting_trial(
+    store: &Store,
+    session_id: &str,
+    committed: u32,
+) -> Result<Option<u32>, SessionError> {
+    let Some(n) = committed.checked_sub(1) else {
+        return Ok(None);
+    };
+    let Some(last) = store.trials(session_id, n, 1)?.into_iter().next() else {
+        return Ok(None);
+    };
+    let record: super::TrialRecord = serde_json::from_str(&last.summary).map_err(|e| {
+        SessionError::Setup(format!("trial {}'s stored summary is corrupt: {e}", last.n))
+    })?;
+    Ok(record.awaiting_reward.then_some(last.n))
 }
 
 fn read<T>(l: &RwLock<T>) -> std::sync::RwLockReadGuard<'_, T> {

@@ -294,3 +294,185 @@ fn a_session_in_a_clutter_scene_carries_its_objects_measured_oracle() {
     assert_eq!(clutter.view().oracle, Some(expected));
     assert!(clutter.view().oracle.unwrap().mean > 0.5);
 }
+
+/// A dummy robot that measures no reward, as a driver whose operator judges every trial.
+struct OperatorJudged(DummyRobot);
+
+impl Robot for OperatorJudged {
+    fn kind(&self) -> crate::robot::RobotKind {
+        self.0.kind()
+    }
+
+    fn world_from_hand_rest(&self) -> nalgebra::Isometry3<f64> {
+        self.0.world_from_hand_rest()
+    }
+
+    fn observe(&self) -> Result<crate::robot::SceneObservation, RobotError> {
+        self.0.observe()
+    }
+
+    fn execute(
+        &self,
+        attempt: &crate::robot::GraspAttempt,
+    ) -> Result<crate::robot::TrialOutcome, RobotError> {
+        let mut outcome = self.0.execute(attempt)?;
+        outcome.reward = 0.0;
+        outcome.awaits_operator = true;
+        Ok(outcome)
+    }
+
+    fn reset(&self, seed: u64) -> Result<(), RobotError> {
+        self.0.reset(seed)
+    }
+}
+
+struct OperatorFactory;
+
+impl RobotFactory for OperatorFactory {
+    fn build(
+        &self,
+        backend: Backend,
+        driver: Option<&str>,
+        scene: &Scene,
+        seed: u64,
+    ) -> Result<Box<dyn Robot>, RobotError> {
+        let sites =
+            scene_demonstrated_grasps(scene).map_err(|e| RobotError::Backend(e.to_string()))?;
+        let _ = (backend, driver);
+        Ok(Box::new(OperatorJudged(DummyRobot::new(
+            scene.clone(),
+            &sites,
+            0.03,
+            seed,
+        ))))
+    }
+}
+
+fn operator_lab(store: &Arc<Store>) -> (Arc<Learners>, Sessions) {
+    let learners = Arc::new(Learners::load(store.clone()).unwrap());
+    let sessions = Sessions::load(
+        store.clone(),
+        learners.clone(),
+        Arc::new(Demonstrations::load(store.clone()).unwrap()),
+        Arc::new(SceneLibrary::shipped()),
+        Arc::new(OperatorFactory),
+    )
+    .unwrap();
+    (learners, sessions)
+}
+
+#[test]
+fn a_trial_without_a_measured_reward_waits_for_the_operators_and_only_then_tells_the_learner() {
+    let dir = tempfile::tempdir().unwrap();
+    let store = Arc::new(Store::open(dir.path()).unwrap());
+    let (id, learner, prior) = {
+        let (learners, sessions) = operator_lab(&store);
+        let session = sessions.create(spec("wooden-box")).unwrap();
+        let learner = session.learner().clone();
+        let prior = learners.view(&learner).unwrap().observations.len();
+        let mut events = session.subscribe();
+        let first = session.run_one().unwrap();
+        assert!(first.awaiting_reward, "{first:?}");
+        assert_eq!((first.n, first.reward, first.observation_seq), (1, 0.0, -1));
+        assert_eq!(session.view().awaiting_reward, Some(1));
+        assert_eq!(learners.view(&learner).unwrap().observations.len(), prior);
+        assert!(matches!(
+            events.try_recv(),
+            Ok(SessionEvent::TrialStarted { n: 1, .. })
+        ));
+        assert!(matches!(
+            events.try_recv(),
+            Ok(SessionEvent::TrialAwaitingReward { trial, .. }) if trial.n == 1
+        ));
+        // Nothing else starts while it waits, and nothing is changed by being refused.
+        assert!(matches!(session.run_one(), Err(SessionError::Busy(_))));
+        assert!(matches!(session.start_run(2), Err(SessionError::Busy(_))));
+        for bad in [f64::NAN, -0.1, 1.5, f64::INFINITY] {
+            assert!(matches!(
+                session.enter_reward(1, bad),
+                Err(SessionError::Invalid(_))
+            ));
+        }
+        assert!(matches!(
+            session.enter_reward(2, 0.5),
+            Err(SessionError::NotFound(_))
+        ));
+        assert!(matches!(
+            session.enter_reward(0, 0.5),
+            Err(SessionError::NotFound(_))
+        ));
+        assert_eq!(session.view().trials, 1);
+        assert_eq!(learners.view(&learner).unwrap().observations.len(), prior);
+        (session.id().clone(), learner, prior)
+    };
+    // A restart keeps the trial waiting.
+    let (learners, sessions) = operator_lab(&store);
+    let session = sessions.get(&id).unwrap();
+    assert_eq!(session.view().awaiting_reward, Some(1));
+    assert!(session.trials(0, 1).unwrap()[0].awaiting_reward);
+    let mut events = session.subscribe();
+    let done = session.enter_reward(1, 0.75).unwrap();
+    assert_eq!((done.reward, done.awaiting_reward), (0.75, false));
+    assert!(done.reward_entered_at.is_some());
+    assert_eq!(done.observation_seq, prior as i64);
+    let told = learners.view(&learner).unwrap().observations;
+    assert_eq!(told.len(), prior + 1);
+    assert_eq!(
+        (told[prior].x.clone(), told[prior].reward),
+        (done.grasp.to_vec(), 0.75)
+    );
+    assert!(matches!(
+        events.try_recv(),
+        Ok(SessionEvent::TrialFinished { trial, .. }) if trial.reward == 0.75
+    ));
+    assert_eq!(
+        session.trials(0, 1).unwrap()[0],
+        done,
+        "committed as answered"
+    );
+    assert_eq!(session.view().awaiting_reward, None);
+    // Once is enough: a second reward is refused and changes nothing.
+    assert!(matches!(
+        session.enter_reward(1, 0.25),
+        Err(SessionError::Conflict(_))
+    ));
+    assert_eq!(
+        learners.view(&learner).unwrap().observations.len(),
+        prior + 1
+    );
+    assert_eq!(session.trials(0, 1).unwrap()[0].reward, 0.75);
+}
+
+#[test]
+fn a_run_waits_for_each_operators_reward_and_a_stop_while_it_waits_ends_it() {
+    let store = Arc::new(Store::in_memory().unwrap());
+    let (_, sessions) = operator_lab(&store);
+    let session = sessions.create(spec("wooden-box")).unwrap();
+    let run = session.start_run(3).unwrap();
+    let waiting_for = |n: u32| {
+        let deadline = Instant::now() + Duration::from_secs(60);
+        loop {
+            let view = session.run(&run.id).unwrap();
+            if view.awaiting_reward == Some(n) {
+                return view;
+            }
+            assert!(Instant::now() < deadline, "never waited for {n}: {view:?}");
+            std::thread::sleep(Duration::from_millis(10));
+        }
+    };
+    let view = waiting_for(1);
+    assert_eq!((view.state, view.completed), (RunState::Running, 1));
+    session.enter_reward(1, 1.0).unwrap();
+    waiting_for(2);
+    session.stop_run(&run.id).unwrap();
+    let ended = wait_until_idle(&session, &run.id);
+    assert_eq!((ended.state, ended.completed), (RunState::Stopped, 2));
+    assert_eq!(ended.awaiting_reward, None);
+    // The trial keeps waiting after its run ended, and its reward can still be entered.
+    assert_eq!(session.view().awaiting_reward, Some(2));
+    assert_eq!(session.enter_reward(2, 0.0).unwrap().reward, 0.0);
+    assert!(matches!(
+        session.enter_reward(1, 0.5),
+        Err(SessionError::Conflict(_))
+    ));
+}

@@ -90,6 +90,14 @@ pub struct TrialRecord {
     /// convention. Absent in trials stored before failed trials were kept.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub failure: Option<String>,
+    /// Whether the trial waits for the operator's reward: the robot measured none (a driver's
+    /// `result` with `reward: null`), so `reward` is 0 and the learner is not told until the
+    /// operator enters it. Absent (false) for every other trial.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub awaiting_reward: bool,
+    /// When the operator entered the reward, RFC 3339 UTC; absent when the robot measured it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reward_entered_at: Option<String>,
 }
 
 /// A hand path: time stamps, palm positions (world, m) and orientations (world, unit

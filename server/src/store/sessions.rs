@@ -177,6 +177,22 @@ impl Store {
         Ok(())
     }
 
+    /// Replaces a committed trial's reward and summary (the operator's reward entered) and
+    /// commits; false when there is no such trial.
+    pub fn update_trial(
+        &self,
+        session_id: &str,
+        n: u32,
+        reward: f64,
+        summary: &str,
+    ) -> Result<bool, StoreError> {
+        let changed = self.conn().execute(
+            "UPDATE session_trials SET reward = ?3, summary = ?4 WHERE session_id = ?1 AND n = ?2",
+            params![session_id, n, reward, summary],
+        )?;
+        Ok(changed == 1)
+    }
+
     /// Number of committed trials of a session.
     pub fn trial_count(&self, session_id: &str) -> Result<u32, StoreError> {
         Ok(self.conn().query_row(

@@ -282,7 +282,9 @@ pub enum DriverMessage {
         /// The trial.
         trial: u64,
         /// What happened: reward in [0, 1] and its measurements, the record
-        /// `grasplab grasp --json` writes.
+        /// `grasplab grasp --json` writes. `reward: null` asks the operator for the reward
+        /// (the outcome's `awaits_operator`); the measurements stay what the driver measured.
+        #[serde(with = "operator_reward")]
         outcome: Box<TrialOutcome>,
     },
     /// The driver is alive (every `heartbeat_period`).
@@ -302,6 +304,41 @@ pub enum DriverMessage {
         /// The trial it ends, if any.
         trial: Option<u64>,
     },
+}
+
+/// The wire form of a result's outcome: a [`TrialOutcome`] whose `awaits_operator` is written
+/// as `reward: null` (and read back from it), so that a driver states "no measured reward, ask
+/// the operator" in the field it would otherwise fill.
+mod operator_reward {
+    use serde::{Deserialize, Deserializer, Serialize, Serializer};
+
+    use crate::robot::trial::TrialOutcome;
+
+    pub fn serialize<S: Serializer>(o: &TrialOutcome, s: S) -> Result<S::Ok, S::Error> {
+        let mut value = serde_json::to_value(o).map_err(serde::ser::Error::custom)?;
+        if let Some(fields) = value.as_object_mut() {
+            if fields.remove("awaits_operator").is_some() {
+                fields.insert("reward".into(), serde_json::Value::Null);
+            }
+        }
+        value.serialize(s)
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Box<TrialOutcome>, D::Error> {
+        let mut value = serde_json::Value::deserialize(d)?;
+        let awaits = value.get("reward").is_some_and(serde_json::Value::is_null);
+        if let Some(fields) = value.as_object_mut() {
+            // Only `reward: null` asks the operator; the field itself is not the driver's to set.
+            fields.remove("awaits_operator");
+            if awaits {
+                fields.insert("reward".into(), 0.0.into());
+            }
+        }
+        let mut outcome: TrialOutcome =
+            serde_json::from_value(value).map_err(serde::de::Error::custom)?;
+        outcome.awaits_operator = awaits;
+        Ok(Box::new(outcome))
+    }
 }
 
 /// A message that breaks the protocol.
@@ -495,6 +532,53 @@ mod tests {
         ));
         let good = DriverMessage::Hello(hello()).to_text();
         assert_eq!(DriverMessage::parse_hello(&good).unwrap(), hello());
+    }
+
+    #[test]
+    fn a_result_without_a_measured_reward_says_reward_null_and_awaits_the_operator() {
+        let mut outcome = crate::robot::reach::unreachable_outcome(
+            0.12,
+            0.02,
+            crate::robot::reach::OutOfReach {
+                sample: 0,
+                position_error: 1.0,
+            },
+            None,
+            std::time::Instant::now(),
+        );
+        outcome.abort = None;
+        outcome.lift.object_rise = 0.05;
+        let measured = DriverMessage::Result {
+            trial: 2,
+            outcome: Box::new(outcome.clone()),
+        };
+        let text = measured.to_text();
+        assert!(text.contains(r#""reward":0.0"#), "{text}");
+        assert!(!text.contains("awaits_operator"), "{text}");
+        assert_eq!(DriverMessage::parse(&text).unwrap(), measured);
+
+        outcome.awaits_operator = true;
+        let asking = DriverMessage::Result {
+            trial: 2,
+            outcome: Box::new(outcome),
+        };
+        let text = asking.to_text();
+        assert!(text.contains(r#""reward":null"#), "{text}");
+        assert!(!text.contains("awaits_operator"), "{text}");
+        let back = DriverMessage::parse(&text).unwrap();
+        assert_eq!(back, asking);
+        let DriverMessage::Result { outcome, .. } = back else {
+            unreachable!()
+        };
+        assert_eq!(outcome.lift.object_rise, 0.05, "the measurements stay");
+
+        // A driver cannot claim a pending reward while sending a number.
+        let forged = text.replace(r#""reward":null"#, r#""reward":0.5,"awaits_operator":true"#);
+        let DriverMessage::Result { outcome, .. } = DriverMessage::parse(&forged).unwrap() else {
+            unreachable!()
+        };
+        assert!(!outcome.awaits_operator);
+        assert_eq!(outcome.reward, 0.5);
     }
 
     #[test]

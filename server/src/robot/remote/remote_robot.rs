@@ -307,8 +307,12 @@ pub fn check_url(url: &str) -> Result<(), String> {
     }
 }
 
-/// The checks a driver's outcome must pass before the learner may be told its reward.
+/// The checks a driver's outcome must pass before the learner may be told its reward. An
+/// outcome that awaits the operator has no reward to check (the session asks for it).
 fn check_outcome(o: &TrialOutcome) -> Result<(), String> {
+    if o.awaits_operator {
+        return Ok(());
+    }
     if !(o.reward.is_finite() && (0.0..=1.0).contains(&o.reward)) {
         return Err(format!("the driver's reward {} is not in [0, 1]", o.reward));
     }
@@ -484,5 +488,8 @@ mod tests {
         assert!(check_outcome(&o).is_err());
         o.reward = f64::NAN;
         assert!(check_outcome(&o).is_err());
+        // No measured reward is no reward to refuse: the operator enters it.
+        o.awaits_operator = true;
+        assert!(check_outcome(&o).is_ok());
     }
 }

@@ -30,6 +30,10 @@ pub struct DriverParams {
     pub heartbeat_period: f64,
     /// Silence from the server after which it stops the arm, s (default `0.5`).
     pub watchdog_timeout: f64,
+    /// Withhold the measured reward (`reward: null` in every `result`, the lift measurements
+    /// kept), as a lab whose operator judges each trial would, so that the operator's path can
+    /// be tested end to end (default `false`).
+    pub operator_reward: bool,
 }
 
 impl Default for DriverParams {
@@ -38,6 +42,7 @@ impl Default for DriverParams {
             setpoint_rate: 100.0,
             heartbeat_period: 0.1,
             watchdog_timeout: 0.5,
+            operator_reward: false,
         }
     }
 }
@@ -368,14 +373,22 @@ impl<'a> Connection<'a> {
         let (tx, rx) = mpsc::channel();
         let robot = self.robot.clone();
         let trial = header.trial;
+        let withhold = self.params.operator_reward;
         std::thread::spawn(move || {
             let result: Result<TrialOutcome, RobotError> =
                 robot.execute_setpoints(&plan, &reach, unreactive.as_ref());
             let answer = match result {
-                Ok(outcome) => DriverMessage::Result {
-                    trial,
-                    outcome: Box::new(outcome),
-                },
+                Ok(mut outcome) => {
+                    // The measured reward is dropped, not sent: the operator judges alone.
+                    if withhold {
+                        outcome.awaits_operator = true;
+                        outcome.reward = 0.0;
+                    }
+                    DriverMessage::Result {
+                        trial,
+                        outcome: Box::new(outcome),
+                    }
+                }
                 Err(e) => DriverMessage::Error {
                     message: e.to_string(),
                     trial: Some(trial),

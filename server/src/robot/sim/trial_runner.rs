@@ -427,6 +427,7 @@ impl<'a> Trial<'a> {
             samples: self.recorder.samples,
             trial_time: self.world.time,
             wall_time: started.elapsed().as_secs_f64(),
+            awaits_operator: false,
             steps: self.world.steps,
         }
     }
