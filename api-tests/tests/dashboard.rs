@@ -13,8 +13,8 @@
 use std::path::Path;
 use std::time::Duration;
 
-use api_tests::Server;
 use api_tests::browser::{Browser, WAIT};
+use api_tests::{Driver, Server};
 use serde_json::{Value, json};
 
 /// The box scene runs a trial in a few seconds.
@@ -35,6 +35,9 @@ const TRIAL_DETAIL: &str = "[data-testid=trial-detail]";
 const GRASPS_FILE: &str = "input[type=file][data-testid=grasps-file]";
 const GRASPS_MESSAGE: &str = "[data-testid=grasps-message]";
 const ESTOP: &str = "button[data-testid=estop]";
+const REWARD_PROMPT: &str = "[data-testid=reward-prompt]";
+const REWARD_INPUT: &str = "input[data-testid=reward-input]";
+const REWARD_SUBMIT: &str = "button[data-testid=reward-submit]";
 
 /// The session's committed trials, from the REST API.
 fn rest_trials(s: &Server, id: &str) -> Vec<Value> {
@@ -435,4 +438,134 @@ fn after_a_kill_9_and_restart_of_the_server_the_page_reconnects_and_shows_the_tr
         }
     });
     b.screenshot("14-failed-trial");
+}
+
+/// Waits until the operator's prompt asks for trial `n`'s reward and returns its text.
+fn wait_prompt_for(b: &Browser, n: u64) -> String {
+    b.wait_attr_eq(REWARD_PROMPT, "data-trial", &n.to_string());
+    b.wait_displayed(REWARD_PROMPT);
+    b.wait_until("the prompt to show what the driver measured", WAIT, |b| {
+        let text = b.text(REWARD_PROMPT).unwrap_or_default();
+        if text.contains(&format!("Trial {n} awaits your reward")) && text.contains("rose") {
+            Ok(text)
+        } else {
+            Err(format!("{text:?}"))
+        }
+    })
+}
+
+/// Types `reward` into the prompt and submits it.
+fn enter_reward(b: &Browser, reward: &str) {
+    wait_enabled(b, REWARD_SUBMIT);
+    b.fill(REWARD_INPUT, reward);
+    b.click(REWARD_SUBMIT);
+}
+
+#[test]
+fn an_operator_enters_the_reward_the_driver_did_not_measure_and_sees_the_trial_complete() {
+    let driver = Driver::start_with(SCENE, "127.0.0.1:0", &["--operator-reward"]);
+    let s = Server::start_temp();
+    let (status, session) = s.post(
+        "/api/sessions",
+        &json!({"scene": SCENE, "seed": 2, "backend": "remote", "driver": driver.url}),
+    );
+    assert_eq!(status, 201, "{session}");
+    let id = session["id"].as_str().unwrap().to_owned();
+    let learner = session["learner_id"].as_str().unwrap().to_owned();
+    let prior = observation_count(&s, &learner);
+
+    let b = Browser::start("dashboard-operator");
+    b.goto(&format!("{}/#/sessions/{id}", s.url));
+    b.wait_attr_eq(SESSION_VIEW, "data-session-id", &id);
+    b.wait_attr_eq(CONNECTION, "data-state", "live");
+    assert!(
+        !b.is_displayed(REWARD_PROMPT),
+        "no trial awaits a reward yet"
+    );
+
+    // One trial: the driver withholds its reward, so the page asks the operator.
+    wait_enabled(&b, RUN_ONE);
+    b.click(RUN_ONE);
+    let prompt = wait_prompt_for(&b, 1);
+    println!("prompt: {prompt}");
+    b.wait_for(&format!(
+        "{TRIAL_ROW}[data-trial='1'] td[data-testid=trial-awaiting]"
+    ));
+    b.wait_until("no trial to start while one awaits", WAIT, |b| {
+        if b.is_enabled(RUN_ONE) {
+            Err("Run one trial is enabled".into())
+        } else {
+            Ok(())
+        }
+    });
+    b.scroll_to(REWARD_PROMPT);
+    b.screenshot("20-reward-prompt");
+    assert_eq!(observation_count(&s, &learner), prior);
+
+    // An out-of-range reward is refused on the page; a good one completes the trial.
+    enter_reward(&b, "1.5");
+    b.wait_until("the page to refuse 1.5", WAIT, |b| {
+        let text = b.text("[data-testid=session-notice]").unwrap_or_default();
+        if text.contains("0 to 1") {
+            Ok(())
+        } else {
+            Err(format!("{text:?}"))
+        }
+    });
+    assert_eq!(observation_count(&s, &learner), prior);
+    enter_reward(&b, "0.7");
+    b.wait_until("the prompt to go", WAIT, |b| {
+        if b.is_displayed(REWARD_PROMPT) {
+            Err("still shown".into())
+        } else {
+            Ok(())
+        }
+    });
+    let cell = format!("{TRIAL_ROW}[data-trial='1'] td[data-testid=trial-reward]");
+    b.wait_for(&cell);
+    assert_eq!(b.text(&cell).as_deref(), Some("0.700"));
+    let trials = rest_trials(&s, &id);
+    assert_eq!(
+        (
+            trials[0]["reward"].as_f64(),
+            trials[0]["awaiting_reward"].as_bool()
+        ),
+        (Some(0.7), Some(false)),
+        "{trials:?}"
+    );
+    assert_eq!(observation_count(&s, &learner), prior + 1);
+    wait_trials_shown(&b, 1);
+    b.screenshot("21-reward-entered");
+
+    // A run of two waits for each reward, says so in its progress, and finishes.
+    wait_enabled(&b, RUN_N);
+    b.fill(RUN_COUNT, "2");
+    b.click(RUN_N);
+    wait_prompt_for(&b, 2);
+    b.wait_until("the progress to say it waits", WAIT, |b| {
+        let text = b.text(".progress-text").unwrap_or_default();
+        if text.contains("waiting for the reward of trial 2") {
+            Ok(())
+        } else {
+            Err(format!("{text:?}"))
+        }
+    });
+    b.scroll_to(REWARD_PROMPT);
+    b.screenshot("22-run-waits");
+    enter_reward(&b, "0.2");
+    wait_prompt_for(&b, 3);
+    enter_reward(&b, "1");
+    let (_, view) = s.get(&format!("/api/sessions/{id}"));
+    let run = view["runs"][0]["id"].as_str().unwrap().to_owned();
+    let ended = wait_run_ended(&b, &s, &id, &run, "the run to finish");
+    assert_eq!(ended["state"], "finished", "{ended}");
+    wait_trials_shown(&b, 3);
+    wait_progress_gone(&b, "the finished run's progress bar to go");
+    let rewards: Vec<f64> = rest_trials(&s, &id)
+        .iter()
+        .map(|t| t["reward"].as_f64().unwrap())
+        .collect();
+    assert_eq!(rewards, [0.7, 0.2, 1.0]);
+    assert_eq!(observation_count(&s, &learner), prior + 3);
+    b.screenshot("23-run-finished");
 }

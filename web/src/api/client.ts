@@ -81,6 +81,8 @@ export const api = {
   trials: (id: string, offset: number, limit: number) =>
     call<TrialPage>("GET", `/api/sessions/${enc(id)}/trials?offset=${offset}&limit=${limit}`),
   trial: (id: string, n: number) => call<TrialDetailOut>("GET", `/api/sessions/${enc(id)}/trials/${n}`),
+  enterReward: (id: string, n: number, reward: number) =>
+    call<TrialOut>("POST", `/api/sessions/${enc(id)}/trials/${n}/reward`, json({ reward }), JSON_TYPE),
   sessionMerit: (id: string, dims: number[], resolution: number, at?: number[]) =>
     call<MeritSlice>("GET", `/api/sessions/${enc(id)}/merit?${meritQuery(dims, resolution, at)}`),
   uploadGrasps: (id: string, body: string, contentType: string) =>

@@ -33,9 +33,11 @@ export type Health = Schemas["Health"];
 export type SessionEvent =
   | { type: "trial_started"; session: string; n: number; run: string | null }
   | { type: "trial_finished"; session: string; trial: { n: number; reward: number } }
+  | { type: "trial_awaiting_reward"; session: string; trial: { n: number } }
   | { type: "trial_failed"; session: string; n: number; error: string }
   | { type: "learner_updated"; session: string; learner: string; observations: number; best_mean: number | null }
-  | { type: "run_progress"; session: string; run: string; completed: number; requested: number; state: string }
+  | { type: "run_progress"; session: string; run: string; completed: number; requested: number; state: string;
+      awaiting_reward: number | null }
   | { type: "session_state"; session: string; state: string };
 
 /** Names of the six grasp parameters (object frame; m and rad). */

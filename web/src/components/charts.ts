@@ -85,19 +85,20 @@ export class RewardChart extends TrialChart {
     return [0, 1];
   }
   protected data(trials: TrialOut[]): uPlot.AlignedData {
-    // A failed trial (a robot fault, a refused motion) earned no reward: a gap, left out of the
-    // mean, as the learner never heard of it.
+    // A failed trial (a robot fault, a refused motion) earned no reward, and one awaiting the
+    // operator's has none yet: a gap, left out of the mean, as the learner has not heard of it.
+    const unrewarded = (t: TrialOut) => !!t.failure || t.awaiting_reward;
     let sum = 0;
     let count = 0;
     const mean = trials.map((t) => {
-      if (!t.failure) {
+      if (!unrewarded(t)) {
         sum += t.reward;
         count += 1;
       }
       return count ? sum / count : null;
     });
     const oracle = trials.map(() => this.oracle);
-    return [trials.map((t) => t.n), oracle, mean, trials.map((t) => (t.failure ? null : t.reward))];
+    return [trials.map((t) => t.n), oracle, mean, trials.map((t) => (unrewarded(t) ? null : t.reward))];
   }
 }
 

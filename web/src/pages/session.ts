@@ -1,5 +1,6 @@
-// #/sessions/ID: run one trial, run N, stop, the emergency stop; the live charts, the merit
-// heatmap, the trial table with a trial's detail, the Rerun viewer and the grasps upload.
+// #/sessions/ID: run one trial, run N, stop, the emergency stop; the operator's reward for a
+// trial the robot measured none of; the live charts, the merit heatmap, the trial table with a
+// trial's detail, the Rerun viewer and the grasps upload.
 import { api, allTrials, errorText } from "../api/client";
 import { GRASP_DIMS, type SessionEvent, type SessionOut, type TrialDetailOut, type TrialOut } from "../api/types";
 import { field, fill, fmt, h } from "../dom";
@@ -30,6 +31,22 @@ export function sessionPage(root: HTMLElement, id: string): Page {
   const progressText = h("span", { class: "progress-text", "aria-live": "polite" });
   const controls = h("section", { class: "panel controls", "aria-label": "Run controls" },
     runOne, field("N", count), runN, stop, estop, h("div", { class: "progress-row" }, progress, progressText));
+
+  // The operator's reward, shown while a trial awaits it (the robot measured none).
+  const promptTitle = h("h2", { id: "reward-prompt-title", "data-testid": "reward-prompt-trial" });
+  const promptMeasured = h("p", { "data-testid": "reward-measured" });
+  const rewardSlider = h("input", { type: "range", min: 0, max: 1, step: 0.01, value: 0.5, "data-testid": "reward-slider",
+    "aria-label": "Reward (slider)" });
+  const rewardInput = h("input", { type: "number", min: 0, max: 1, step: 0.01, value: 0.5, "data-testid": "reward-input",
+    id: "reward-input", required: true });
+  const rewardSubmit = h("button", { type: "submit", "data-testid": "reward-submit" }, "Enter reward");
+  rewardSlider.addEventListener("input", () => { rewardInput.value = rewardSlider.value; });
+  rewardInput.addEventListener("input", () => { rewardSlider.value = rewardInput.value; });
+  let prompted: number | null = null;
+  // The page checks the value itself (novalidate) so that a refusal is said in the notice line.
+  const rewardForm = h("form", { class: "row", novalidate: true }, field("Reward, 0 (failed) to 1 (held firmly)", rewardInput), rewardSlider, rewardSubmit);
+  const rewardPrompt = h("section", { class: "panel operator", "data-testid": "reward-prompt", role: "region",
+    "aria-labelledby": "reward-prompt-title", hidden: true }, promptTitle, promptMeasured, rewardForm);
 
   // Charts.
   const reward = new RewardChart();
@@ -81,7 +98,7 @@ export function sessionPage(root: HTMLElement, id: string): Page {
   });
 
   fill(root, h("div", { class: "session-view", "data-testid": "session-view", "data-session-id": id },
-    h("p", {}, h("a", { href: "#/sessions" }, "← All sessions")), title, facts, notice, controls,
+    h("p", {}, h("a", { href: "#/sessions" }, "← All sessions")), title, facts, notice, rewardPrompt, controls,
     h("div", { class: "charts" }, reward.el, exploitation.el),
     h("div", { class: "two-col" }, heatmapPanel,
       h("section", { class: "panel", "aria-labelledby": "viewer-title" }, h("h2", { id: "viewer-title" }, "3-D view"), viewer, viewerNote)),
@@ -107,6 +124,7 @@ export function sessionPage(root: HTMLElement, id: string): Page {
     try {
       const t = await api.runOne(id);
       if (t.failure) say(`Trial ${t.n} failed: ${t.failure}. The learner was not told.`);
+      else if (t.awaiting_reward) say(`Trial ${t.n} ran; the robot measured no reward: enter it above.`, false);
       else say(`Trial ${t.n}: reward ${fmt(t.reward)}.`, false);
     } finally {
       runOne.disabled = false;
@@ -122,6 +140,25 @@ export function sessionPage(root: HTMLElement, id: string): Page {
     if (!session?.active_run) throw new Error("No run is active.");
     await api.stopRun(id, session.active_run);
   }));
+  rewardForm.addEventListener("submit", (e) => {
+    e.preventDefault();
+    void act(async () => {
+      const n = prompted;
+      const value = Number(rewardInput.value);
+      if (n === null) throw new Error("No trial awaits a reward.");
+      if (rewardInput.value.trim() === "" || !Number.isFinite(value) || value < 0 || value > 1) {
+        throw new Error("Reward: a number from 0 to 1.");
+      }
+      rewardSubmit.disabled = true;
+      try {
+        const t = await api.enterReward(id, n, value);
+        say(`Trial ${t.n}: reward ${fmt(t.reward)} entered; the learner was told.`, false);
+      } finally {
+        rewardSubmit.disabled = false;
+      }
+      await refreshTrials();
+    });
+  });
   estop.addEventListener("click", () => act(async () => {
     const out = await api.stopAll();
     say(`Emergency stop: ${out.stopped.length} run(s) told to stop after their current trial.`, false);
@@ -189,18 +226,42 @@ export function sessionPage(root: HTMLElement, id: string): Page {
       if (trials.length) reward.update(trials);
     }
     const run = s.runs.find((r) => r.id === s.active_run);
-    showProgress(run ? { completed: run.completed, requested: run.requested, state: run.state } : null);
+    showProgress(run ? { completed: run.completed, requested: run.requested, state: run.state, awaiting_reward: run.awaiting_reward } : null);
     stop.disabled = !run;
-    runN.disabled = !!run;
-    runOne.disabled = !!run;
+    const waiting = s.awaiting_reward !== null && s.awaiting_reward !== undefined;
+    runN.disabled = !!run || waiting;
+    runOne.disabled = !!run || waiting;
+    showPrompt(waiting ? s.awaiting_reward ?? null : null);
     pointViewer();
   };
-  const showProgress = (p: { completed: number; requested: number; state: string } | null) => {
+  /** The prompt for trial `n`'s reward with what the robot measured; hidden for null. */
+  const showPrompt = (n: number | null) => {
+    rewardPrompt.hidden = n === null;
+    rewardPrompt.dataset.trial = n === null ? "" : String(n);
+    if (n === null) {
+      prompted = null;
+      return;
+    }
+    if (prompted !== n) {
+      rewardInput.value = rewardSlider.value = "0.5";
+      prompted = n;
+    }
+    promptTitle.textContent = `Trial ${n} awaits your reward`;
+    const t = trials.find((x) => x.n === n);
+    promptMeasured.textContent = t
+      ? `The robot measured no reward. It saw: ${t.lifted ? "lifted and held" : "not lifted"}; the object rose ${fmt(t.object_rise)} m; ` +
+        `${t.held_at_end ? "in the hand at the end" : "not in the hand at the end"}${t.dropped ? "; dropped" : ""}` +
+        `${t.clutter_contacts ? `; ${t.clutter_contacts} clutter contact(s)` : ""}. Judge the grasp and enter its reward.`
+      : "The robot measured no reward. Judge the grasp and enter its reward.";
+  };
+  const showProgress = (p: { completed: number; requested: number; state: string; awaiting_reward?: number | null } | null) => {
     progress.hidden = !p;
     if (p) {
       progress.max = p.requested;
       progress.value = p.completed;
-      progressText.textContent = `Run: ${p.completed} of ${p.requested} trials (${p.state})`;
+      const waiting = p.awaiting_reward ? ` — waiting for the reward of trial ${p.awaiting_reward}` : "";
+      progressText.textContent = `Run: ${p.completed} of ${p.requested} trials (${p.state})${waiting}`;
+      progress.dataset.awaitingReward = p.awaiting_reward ? String(p.awaiting_reward) : "";
     } else {
       progressText.textContent = "";
     }
@@ -220,6 +281,7 @@ export function sessionPage(root: HTMLElement, id: string): Page {
   const showTrials = () => {
     reward.update(trials);
     exploitation.update(trials);
+    if (session) showPrompt(session.awaiting_reward ?? null);
     fill(trialBody, [...trials].reverse().map((t) => h("tr", {
       "data-testid": "trial-row", "data-trial": t.n, tabindex: 0, "aria-selected": t.n === selected ? "true" : "false",
       onclick: () => void openTrial(t.n),
@@ -232,7 +294,9 @@ export function sessionPage(root: HTMLElement, id: string): Page {
     }, h("td", {}, t.n),
       t.failure
         ? h("td", { class: "failed", title: t.failure, "data-testid": "trial-failed" }, "failed")
-        : h("td", { class: "num" }, fmt(t.reward)),
+        : t.awaiting_reward
+          ? h("td", { class: "awaiting", title: "awaits the operator's reward", "data-testid": "trial-awaiting" }, "awaiting")
+          : h("td", { class: "num", "data-testid": "trial-reward" }, fmt(t.reward)),
       h("td", {}, t.lifted ? "yes" : "no"),
       h("td", { class: "num" }, fmt(t.object_rise)), h("td", { class: "num" }, t.clutter_contacts),
       h("td", { class: "num" }, fmt(t.exploitation)), h("td", {}, t.converged ? "yes" : "no"),
@@ -256,7 +320,9 @@ export function sessionPage(root: HTMLElement, id: string): Page {
     fill(detail, h("h2", {}, `Trial ${t.n}`),
       h("table", { class: "kv" }, h("tbody", {},
         row("Grasp (object frame)", GRASP_DIMS.map((d, i) => `${d} ${t.grasp[i].toFixed(3)}`).join(", ")),
-        row("Reward", t.failure ? `none: the trial failed (${t.failure}); the learner was not told` : fmt(t.reward)),
+        row("Reward", t.failure ? `none: the trial failed (${t.failure}); the learner was not told`
+          : t.awaiting_reward ? "none yet: the robot measured none; it awaits the operator's"
+          : `${fmt(t.reward)}${t.reward_entered_at ? ` (entered by the operator at ${t.reward_entered_at})` : ""}`),
         row("At selection", `μ ${fmt(t.mean)}, σ ${fmt(t.std)}, M ${fmt(t.merit)}, μ/M ${fmt(t.exploitation)}, ${t.maxima} maxima${t.converged ? ", converged" : ""}`),
         row("Lift", `${t.lifted ? "lifted and held" : "not lifted"}; rose ${fmt(t.object_rise)} m; ${t.held_at_end ? "in the hand at the end" : "not in the hand at the end"}${t.dropped ? "; dropped" : ""}${t.aborted ? "; reach aborted" : ""}`),
         row("Clutter contacts", `${t.clutter_contacts}${t.clutter_objects.length ? ` (${t.clutter_objects.join(", ")})` : ""}`),
@@ -275,7 +341,8 @@ export function sessionPage(root: HTMLElement, id: string): Page {
       say(`Cannot read the session: ${errorText(e)}`);
     }
   };
-  // New trials only (the committed ones never change).
+  // New trials only: a committed trial never changes, except one awaiting the operator's reward
+  // (always the last), which is read again.
   let trialsBusy = false, trialsAgain = false;
   const refreshTrials = async () => {
     if (trialsBusy) {
@@ -284,9 +351,11 @@ export function sessionPage(root: HTMLElement, id: string): Page {
     }
     trialsBusy = true;
     try {
-      const more = await allTrials(id, trials.length);
-      if (more.length) {
-        trials = trials.concat(more);
+      const waiting = trials.findIndex((t) => t.awaiting_reward);
+      const kept = waiting >= 0 ? trials.slice(0, waiting) : trials;
+      const more = await allTrials(id, kept.length);
+      if (more.length || kept.length !== trials.length) {
+        trials = kept.concat(more);
         showTrials();
       }
     } catch (e) {
@@ -321,7 +390,7 @@ export function sessionPage(root: HTMLElement, id: string): Page {
       if (e.type === "run_progress") {
         showProgress(e.state === "running" ? e : null);
         if (e.state !== "running") void refreshSession();
-      } else if (e.type === "trial_finished") {
+      } else if (e.type === "trial_finished" || e.type === "trial_awaiting_reward") {
         void refreshTrials();
       } else if (e.type === "trial_failed") {
         say(`Trial ${e.n} could not run: ${e.error}`);
