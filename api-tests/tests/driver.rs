@@ -444,3 +444,34 @@ fn a_driver_without_a_measured_reward_lets_the_operator_enter_it_through_runs_st
         .collect();
     assert_eq!(rewards, [0.8, 0.25, 1.0]);
 }
+
+#[test]
+fn a_driver_that_sends_raw_ecvds_has_the_server_estimate_the_pose_as_the_simulator_does() {
+    let driver = Driver::start_with("wooden-box", "127.0.0.1:0", &["--raw-ecvds"]);
+    let s = Server::start_temp();
+    let sim = create(&s, json!({"scene": "wooden-box", "seed": 7}));
+    let remote = create(
+        &s,
+        json!({"scene": "wooden-box", "seed": 7, "backend": "remote", "driver": driver.url}),
+    );
+    let a = trial(&s, &sim);
+    let b = trial(&s, &remote);
+    println!(
+        "raw ECVDs: sim support {:.3} reward {:.4}, remote (server-side estimate) support {:.3} reward {:.4}",
+        a["pose_support"], a["reward"], b["pose_support"], b["reward"]
+    );
+    assert!(b["failure"].is_null(), "{b}");
+    // The same cloud through the same estimator against the same model: the same pose, so the
+    // same placed grasp and reach.
+    assert_eq!(a["grasp"], b["grasp"]);
+    let (sa, sb) = (
+        a["pose_support"].as_f64().unwrap(),
+        b["pose_support"].as_f64().unwrap(),
+    );
+    assert!(
+        sb > 0.0 && (sa - sb).abs() < 1e-6 * sa.max(1.0),
+        "support {sa} against {sb}"
+    );
+    let (ra, rb) = (a["reward"].as_f64().unwrap(), b["reward"].as_f64().unwrap());
+    assert!((ra - rb).abs() < 0.02, "sim {ra} against remote {rb}");
+}

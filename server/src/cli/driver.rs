@@ -34,6 +34,10 @@ pub struct DriverArgs {
     /// the operator to enter it (`POST /api/sessions/{id}/trials/{n}/reward` or the dashboard).
     #[arg(long)]
     pub operator_reward: bool,
+    /// Answer `observe` with the cameras' raw ECVDs only: the server estimates the object's
+    /// pose against the scene's object model.
+    #[arg(long)]
+    pub raw_ecvds: bool,
     /// Directory of the shipped scenes (default: the repository's scenes/).
     #[arg(long)]
     pub scenes_dir: Option<PathBuf>,
@@ -64,6 +68,7 @@ pub fn driver(args: &DriverArgs) -> anyhow::Result<()> {
     let params = DriverParams {
         watchdog_timeout: args.watchdog,
         operator_reward: args.operator_reward,
+        raw_ecvds: args.raw_ecvds,
         ..DriverParams::default()
     };
     serve(listener, Arc::new(robot), urdf, params);

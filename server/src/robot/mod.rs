@@ -12,6 +12,7 @@ pub mod reach;
 pub mod remote;
 pub mod reward;
 pub mod safety;
+pub mod scene_estimate;
 pub mod sim;
 pub mod trial;
 

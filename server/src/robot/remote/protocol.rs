@@ -6,7 +6,7 @@
 use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
 use serde::{Deserialize, Serialize};
 
-use crate::perception::{Ecvd, EcvdView};
+use crate::perception::{Ecvd, EcvdCloud, EcvdView};
 use crate::robot::interface::SceneObservation;
 use crate::robot::safety::JointSafety;
 use crate::robot::trial::TrialOutcome;
@@ -120,36 +120,63 @@ pub struct Hello {
     pub lift_height: f64,
 }
 
-/// An observation: the estimated object pose and the ECVDs, world frame.
+/// An observation, world frame: the estimated object pose with the ECVDs (the object model at
+/// the pose, then what the cameras saw, flagged), or — `world_from_object` null or absent — only
+/// the raw ECVDs the cameras saw, for the server to estimate the pose from.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ObservationMsg {
-    /// The estimated pose of the target object in the world.
-    pub world_from_object: PoseMsg,
-    /// The descriptors, world frame: the object model at the estimated pose, then what the
-    /// cameras saw.
+    /// The estimated pose of the target object in the world; none for raw ECVDs.
+    #[serde(default)]
+    pub world_from_object: Option<PoseMsg>,
+    /// The descriptors, world frame: with a pose, the object model at the estimated pose, then
+    /// what the cameras saw; without one, what the cameras saw.
     pub ecvds: Vec<EcvdView>,
-    /// How many of `ecvds` (the last ones) were observed.
-    pub observed: usize,
-    /// Per descriptor: whether it is clutter.
-    pub clutter: Vec<bool>,
-    /// Support of the pose estimate (≥ 0).
-    pub support: f64,
+    /// How many of `ecvds` (the last ones) were observed; with a pose only.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub observed: Option<usize>,
+    /// Per descriptor: whether it is clutter; with a pose only.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub clutter: Option<Vec<bool>>,
+    /// Support of the pose estimate (≥ 0); with a pose only.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub support: Option<f64>,
+}
+
+/// What a driver's observation says, checked.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Observed {
+    /// The driver estimated the pose.
+    Estimated(SceneObservation),
+    /// Raw ECVDs, world frame: the server estimates the pose.
+    Raw(EcvdCloud),
 }
 
 impl ObservationMsg {
     /// The message form of `o`.
     pub fn of(o: &SceneObservation) -> Self {
         Self {
-            world_from_object: PoseMsg::of(&o.world_from_object),
+            world_from_object: Some(PoseMsg::of(&o.world_from_object)),
             ecvds: o.ecvds_in_world.iter().map(EcvdView::from).collect(),
-            observed: o.observed,
-            clutter: o.clutter.clone(),
-            support: o.support,
+            observed: Some(o.observed),
+            clutter: Some(o.clutter.clone()),
+            support: Some(o.support),
         }
     }
 
-    /// The observation, checked: finite values, one clutter flag per descriptor.
-    pub fn observation(&self) -> Result<SceneObservation, ProtocolError> {
+    /// The message of raw ECVDs (world frame) for the server to estimate the pose from.
+    pub fn raw(cloud_in_world: &EcvdCloud) -> Self {
+        Self {
+            world_from_object: None,
+            ecvds: cloud_in_world.ecvds().iter().map(EcvdView::from).collect(),
+            observed: None,
+            clutter: None,
+            support: None,
+        }
+    }
+
+    /// The observation, checked: finite values; with a pose, one clutter flag per descriptor,
+    /// `observed` and `support`; without one, none of them and at least one descriptor.
+    pub fn observation(&self) -> Result<Observed, ProtocolError> {
         let ecvds_in_world = self
             .ecvds
             .iter()
@@ -158,27 +185,48 @@ impl ObservationMsg {
                 Ecvd::try_from(v).map_err(|e| ProtocolError::Invalid(format!("ecvds[{i}]: {e}")))
             })
             .collect::<Result<Vec<_>, _>>()?;
-        if self.clutter.len() != ecvds_in_world.len() || self.observed > ecvds_in_world.len() {
+        let Some(pose) = &self.world_from_object else {
+            if self.observed.is_some() || self.clutter.is_some() || self.support.is_some() {
+                return Err(ProtocolError::Invalid(
+                    "raw ECVDs (no world_from_object) come without observed, clutter and support: \
+                     the server estimates them"
+                        .into(),
+                ));
+            }
+            if ecvds_in_world.is_empty() {
+                return Err(ProtocolError::Invalid(
+                    "raw ECVDs: none to estimate the pose from".into(),
+                ));
+            }
+            return Ok(Observed::Raw(EcvdCloud::new(ecvds_in_world)));
+        };
+        let (Some(observed), Some(clutter), Some(support)) =
+            (self.observed, self.clutter.as_ref(), self.support)
+        else {
+            return Err(ProtocolError::Invalid(
+                "an observation with world_from_object needs observed, clutter and support".into(),
+            ));
+        };
+        if clutter.len() != ecvds_in_world.len() || observed > ecvds_in_world.len() {
             return Err(ProtocolError::Invalid(format!(
                 "{} ECVDs with {} clutter flags and {} observed",
                 ecvds_in_world.len(),
-                self.clutter.len(),
-                self.observed
+                clutter.len(),
+                observed
             )));
         }
-        if !(self.support.is_finite() && self.support >= 0.0) {
+        if !(support.is_finite() && support >= 0.0) {
             return Err(ProtocolError::Invalid(format!(
-                "support {} is not a finite number ≥ 0",
-                self.support
+                "support {support} is not a finite number ≥ 0"
             )));
         }
-        Ok(SceneObservation {
-            world_from_object: self.world_from_object.pose()?,
+        Ok(Observed::Estimated(SceneObservation {
+            world_from_object: pose.pose()?,
             ecvds_in_world,
-            observed: self.observed,
-            clutter: self.clutter.clone(),
-            support: self.support,
-        })
+            observed,
+            clutter: clutter.clone(),
+            support,
+        }))
     }
 }
 
@@ -584,17 +632,57 @@ mod tests {
     #[test]
     fn an_observation_with_mismatched_clutter_flags_is_invalid() {
         let msg = ObservationMsg {
-            world_from_object: PoseMsg::of(&Isometry3::identity()),
+            world_from_object: Some(PoseMsg::of(&Isometry3::identity())),
             ecvds: vec![EcvdView {
                 position: [0.0; 3],
                 direction: [1.0, 0.0, 0.0],
                 colour: None,
                 confidence: 1.0,
             }],
-            observed: 1,
-            clutter: vec![],
-            support: 1.0,
+            observed: Some(1),
+            clutter: Some(vec![]),
+            support: Some(1.0),
         };
         assert!(matches!(msg.observation(), Err(ProtocolError::Invalid(_))));
+    }
+
+    #[test]
+    fn an_observation_without_a_pose_is_raw_ecvds_and_carries_nothing_estimated() {
+        let ecvd = Ecvd::new(
+            nalgebra::Point3::new(0.1, 0.2, 0.3),
+            nalgebra::Vector3::new(0.0, 0.0, 1.0),
+        )
+        .unwrap();
+        let raw = ObservationMsg::raw(&EcvdCloud::new(vec![ecvd]));
+        let text = DriverMessage::Observation(raw.clone()).to_text();
+        assert_eq!(
+            text,
+            r#"{"type":"observation","world_from_object":null,"ecvds":[{"position":[0.1,0.2,0.3],"direction":[0.0,0.0,1.0],"confidence":1.0}]}"#
+        );
+        assert_eq!(
+            raw.observation().unwrap(),
+            Observed::Raw(EcvdCloud::new(vec![ecvd]))
+        );
+        // The same without the null: an absent pose is raw too.
+        let absent = r#"{"type":"observation","ecvds":[{"position":[0.1,0.2,0.3],"direction":[0.0,0.0,1.0],"confidence":1.0}]}"#;
+        assert_eq!(
+            DriverMessage::parse(absent).unwrap(),
+            DriverMessage::Observation(raw.clone())
+        );
+        // Raw ECVDs with estimated fields, or none at all, are invalid.
+        let mut flagged = raw.clone();
+        flagged.clutter = Some(vec![false]);
+        assert!(matches!(
+            flagged.observation(),
+            Err(ProtocolError::Invalid(_))
+        ));
+        assert!(matches!(
+            ObservationMsg::raw(&EcvdCloud::default()).observation(),
+            Err(ProtocolError::Invalid(_))
+        ));
+        // A pose without the estimated fields is invalid.
+        let mut half = raw;
+        half.world_from_object = Some(PoseMsg::of(&Isometry3::identity()));
+        assert!(matches!(half.observation(), Err(ProtocolError::Invalid(_))));
     }
 }

@@ -11,7 +11,7 @@ use nalgebra::Isometry3;
 use super::drivers::Drivers;
 use super::link::{Link, LinkParams};
 use super::protocol::{
-    DriverMessage, ExecuteMsg, HandPathMsg, Hello, PoseMsg, ServerMessage, Setpoint,
+    DriverMessage, ExecuteMsg, HandPathMsg, Hello, Observed, PoseMsg, ServerMessage, Setpoint,
 };
 use crate::motion::Plan;
 use crate::robot::ik::home_posture;
@@ -369,8 +369,16 @@ impl Robot for RemoteRobot {
                 _ => None,
             },
         )?;
-        msg.observation()
-            .map_err(|e| RobotError::Fault(format!("the driver's observation: {e}")))
+        let observed = msg
+            .observation()
+            .map_err(|e| RobotError::Fault(format!("the driver's observation: {e}")))?;
+        match observed {
+            Observed::Estimated(o) => Ok(o),
+            // Raw ECVDs: the pose is estimated here, as the simulator's cameras' are.
+            Observed::Raw(cloud_in_world) => {
+                crate::robot::scene_estimate::estimate_scene(&self.scene, cloud_in_world)
+            }
+        }
     }
 
     fn execute(&self, attempt: &GraspAttempt) -> Result<TrialOutcome, RobotError> {

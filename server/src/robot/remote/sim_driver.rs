@@ -12,8 +12,8 @@ use tungstenite::{Message, WebSocket};
 
 use super::link::is_timeout;
 use super::protocol::{
-    DriverMessage, ExecuteMsg, Hello, JointLimitsMsg, PROTOCOL_VERSION, ProtocolError,
-    ServerMessage, Setpoint,
+    DriverMessage, ExecuteMsg, Hello, JointLimitsMsg, ObservationMsg, PROTOCOL_VERSION,
+    ProtocolError, ServerMessage, Setpoint,
 };
 use crate::motion::Plan;
 use crate::robot::interface::{Robot, RobotError};
@@ -34,6 +34,9 @@ pub struct DriverParams {
     /// kept), as a lab whose operator judges each trial would, so that the operator's path can
     /// be tested end to end (default `false`).
     pub operator_reward: bool,
+    /// Answer `observe` with the cameras' raw ECVDs only (no pose), so that the server
+    /// estimates the pose (default `false`).
+    pub raw_ecvds: bool,
 }
 
 impl Default for DriverParams {
@@ -43,6 +46,7 @@ impl Default for DriverParams {
             heartbeat_period: 0.1,
             watchdog_timeout: 0.5,
             operator_reward: false,
+            raw_ecvds: false,
         }
     }
 }
@@ -252,15 +256,18 @@ impl<'a> Connection<'a> {
             ServerMessage::Observe => {
                 let (tx, rx) = mpsc::channel();
                 let robot = self.robot.clone();
+                let raw = self.params.raw_ecvds;
                 std::thread::spawn(move || {
-                    let answer = match robot.observe() {
-                        Ok(o) => {
-                            DriverMessage::Observation(super::protocol::ObservationMsg::of(&o))
+                    let answer = if raw {
+                        DriverMessage::Observation(ObservationMsg::raw(&robot.camera_cloud()))
+                    } else {
+                        match robot.observe() {
+                            Ok(o) => DriverMessage::Observation(ObservationMsg::of(&o)),
+                            Err(e) => DriverMessage::Error {
+                                message: e.to_string(),
+                                trial: None,
+                            },
                         }
-                        Err(e) => DriverMessage::Error {
-                            message: e.to_string(),
-                            trial: None,
-                        },
                     };
                     let _ = tx.send(answer);
                 });

@@ -22,10 +22,7 @@ use super::reach::JointPath;
 use super::safety::{SafetyLimits, SafetyParams};
 use super::trial::TrialOutcome;
 use crate::motion::Plan;
-use crate::perception::{
-    ClutterParams, Observation, PoseEstimationParams, SceneRepresentation, estimate_pose,
-    object_model,
-};
+use crate::perception::{EcvdCloud, Observation};
 use crate::scene::{Scene, SceneInstance};
 use trial_runner::TrialSetup;
 
@@ -123,6 +120,16 @@ impl SimRobot {
         self.lock().instance.clone()
     }
 
+    /// What every camera reports of the scene as placed now, world frame: the raw ECVDs the
+    /// pose is estimated from (the simulated cameras' noise drawn from the last reset's seed).
+    pub fn camera_cloud(&self) -> EcvdCloud {
+        let (seed, instance) = {
+            let state = self.lock();
+            (state.seed, state.instance.clone())
+        };
+        Observation::all_cameras(&self.scene, &instance, seed).cloud_in_world()
+    }
+
     fn lock(&self) -> std::sync::MutexGuard<'_, State> {
         // A panic inside a trial leaves no partial state behind: the world is rebuilt per trial.
         self.state.lock().unwrap_or_else(|e| e.into_inner())
@@ -139,25 +146,7 @@ impl Robot for SimRobot {
     }
 
     fn observe(&self) -> Result<SceneObservation, RobotError> {
-        let (seed, instance) = {
-            let state = self.lock();
-            (state.seed, state.instance.clone())
-        };
-        let observation = Observation::all_cameras(&self.scene, &instance, seed);
-        let cloud = observation.cloud_in_world();
-        let model = object_model(self.scene.target(), self.scene.ecvd());
-        let initial = self.scene.nominal_instance().world_from_target();
-        let estimate = estimate_pose(&model, &cloud, &initial, &PoseEstimationParams::default())
-            .map_err(|e| RobotError::Observation(e.to_string()))?;
-        let observed = cloud.len();
-        let representation = SceneRepresentation::new(cloud, &model, estimate.world_from_object);
-        Ok(SceneObservation {
-            world_from_object: representation.world_from_object(),
-            ecvds_in_world: representation.all().map(|(e, _)| *e).collect(),
-            observed,
-            clutter: representation.clutter_flags(&ClutterParams::default()),
-            support: estimate.support,
-        })
+        super::scene_estimate::estimate_scene(&self.scene, self.camera_cloud())
     }
 
     fn execute(&self, attempt: &GraspAttempt) -> Result<TrialOutcome, RobotError> {
