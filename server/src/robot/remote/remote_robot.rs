@@ -11,7 +11,7 @@ use nalgebra::Isometry3;
 use super::drivers::Drivers;
 use super::link::{Link, LinkParams};
 use super::protocol::{
-    DriverMessage, ExecuteMsg, HandPathMsg, Hello, PoseMsg, ServerMessage, Setpoint,
+    DriverMessage, ExecuteMsg, HandPathMsg, Hello, Observed, PoseMsg, ServerMessage, Setpoint,
 };
 use crate::motion::Plan;
 use crate::robot::ik::home_posture;
@@ -308,8 +308,12 @@ pub fn check_url(url: &str) -> Result<(), String> {
     }
 }
 
-/// The checks a driver's outcome must pass before the learner may be told its reward.
+/// The checks a driver's outcome must pass before the learner may be told its reward. An
+/// outcome that awaits the operator has no reward to check (the session asks for it).
 fn check_outcome(o: &TrialOutcome) -> Result<(), String> {
+    if o.awaits_operator {
+        return Ok(());
+    }
     if !(o.reward.is_finite() && (0.0..=1.0).contains(&o.reward)) {
         return Err(format!("the driver's reward {} is not in [0, 1]", o.reward));
     }
@@ -366,8 +370,16 @@ impl Robot for RemoteRobot {
                 _ => None,
             },
         )?;
-        msg.observation()
-            .map_err(|e| RobotError::Fault(format!("the driver's observation: {e}")))
+        let observed = msg
+            .observation()
+            .map_err(|e| RobotError::Fault(format!("the driver's observation: {e}")))?;
+        match observed {
+            Observed::Estimated(o) => Ok(o),
+            // Raw ECVDs: the pose is estimated here, as the simulator's cameras' are.
+            Observed::Raw(cloud_in_world) => {
+                crate::robot::scene_estimate::estimate_scene(&self.scene, cloud_in_world)
+            }
+        }
     }
 
     fn execute(&self, attempt: &GraspAttempt) -> Result<TrialOutcome, RobotError> {
@@ -493,5 +505,8 @@ mod tests {
         assert!(check_outcome(&o).is_err());
         o.reward = f64::NAN;
         assert!(check_outcome(&o).is_err());
+        // No measured reward is no reward to refuse: the operator enters it.
+        o.awaits_operator = true;
+        assert!(check_outcome(&o).is_ok());
     }
 }

@@ -12,8 +12,8 @@ use tungstenite::{Message, WebSocket};
 
 use super::link::is_timeout;
 use super::protocol::{
-    DriverMessage, ExecuteMsg, Hello, JointLimitsMsg, PROTOCOL_VERSION, ProtocolError,
-    ServerMessage, Setpoint,
+    DriverMessage, ExecuteMsg, Hello, JointLimitsMsg, ObservationMsg, PROTOCOL_VERSION,
+    ProtocolError, ServerMessage, Setpoint,
 };
 use crate::motion::Plan;
 use crate::robot::interface::{Robot, RobotError};
@@ -30,6 +30,13 @@ pub struct DriverParams {
     pub heartbeat_period: f64,
     /// Silence from the server after which it stops the arm, s (default `0.5`).
     pub watchdog_timeout: f64,
+    /// Withhold the measured reward (`reward: null` in every `result`, the lift measurements
+    /// kept), as a lab whose operator judges each trial would, so that the operator's path can
+    /// be tested end to end (default `false`).
+    pub operator_reward: bool,
+    /// Answer `observe` with the cameras' raw ECVDs only (no pose), so that the server
+    /// estimates the pose (default `false`).
+    pub raw_ecvds: bool,
 }
 
 impl Default for DriverParams {
@@ -38,6 +45,8 @@ impl Default for DriverParams {
             setpoint_rate: 100.0,
             heartbeat_period: 0.1,
             watchdog_timeout: 0.5,
+            operator_reward: false,
+            raw_ecvds: false,
         }
     }
 }
@@ -247,15 +256,18 @@ impl<'a> Connection<'a> {
             ServerMessage::Observe => {
                 let (tx, rx) = mpsc::channel();
                 let robot = self.robot.clone();
+                let raw = self.params.raw_ecvds;
                 std::thread::spawn(move || {
-                    let answer = match robot.observe() {
-                        Ok(o) => {
-                            DriverMessage::Observation(super::protocol::ObservationMsg::of(&o))
+                    let answer = if raw {
+                        DriverMessage::Observation(ObservationMsg::raw(&robot.camera_cloud()))
+                    } else {
+                        match robot.observe() {
+                            Ok(o) => DriverMessage::Observation(ObservationMsg::of(&o)),
+                            Err(e) => DriverMessage::Error {
+                                message: e.to_string(),
+                                trial: None,
+                            },
                         }
-                        Err(e) => DriverMessage::Error {
-                            message: e.to_string(),
-                            trial: None,
-                        },
                     };
                     let _ = tx.send(answer);
                 });
@@ -368,14 +380,22 @@ impl<'a> Connection<'a> {
         let (tx, rx) = mpsc::channel();
         let robot = self.robot.clone();
         let trial = header.trial;
+        let withhold = self.params.operator_reward;
         std::thread::spawn(move || {
             let result: Result<TrialOutcome, RobotError> =
                 robot.execute_setpoints(&plan, &reach, unreactive.as_ref());
             let answer = match result {
-                Ok(outcome) => DriverMessage::Result {
-                    trial,
-                    outcome: Box::new(outcome),
-                },
+                Ok(mut outcome) => {
+                    // The measured reward is dropped, not sent: the operator judges alone.
+                    if withhold {
+                        outcome.awaits_operator = true;
+                        outcome.reward = 0.0;
+                    }
+                    DriverMessage::Result {
+                        trial,
+                        outcome: Box::new(outcome),
+                    }
+                }
                 Err(e) => DriverMessage::Error {
                     message: e.to_string(),
                     trial: Some(trial),
