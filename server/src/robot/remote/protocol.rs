@@ -587,7 +587,7 @@ mod tests {
         let mut outcome = crate::robot::reach::unreachable_outcome(
             0.12,
             0.02,
-            crate::robot::reach::OutOfReach {
+            crate::robot::reach::PathError::OutOfReach {
                 sample: 0,
                 position_error: 1.0,
             },
