@@ -85,7 +85,7 @@ pub fn run(setup: &TrialSetup<'_>, attempt: &GraspAttempt) -> Result<TrialOutcom
     if let Some(p) = &attempt.unreactive_plan {
         check_plan(p, "unreactive_plan")?;
     }
-    let ik = ik_params(setup.home);
+    let ik = reach_ik(setup);
     let reverse = reverse_check_of(setup, attempt.unreactive_plan.as_ref())?;
     let base_from_world = setup.scene.world_from_robot_base().inverse();
     let reach = match joint_path(
@@ -120,12 +120,21 @@ pub fn run(setup: &TrialSetup<'_>, attempt: &GraspAttempt) -> Result<TrialOutcom
     )
 }
 
+/// The inverse-kinematics settings of a reach in the simulator: [`ik_params`] with the
+/// simulator's continuity rule ([`SimParams::reach_max_joint_step`]).
+fn reach_ik(setup: &TrialSetup<'_>) -> IkParams {
+    IkParams {
+        max_sample_jump: setup.params.reach_max_joint_step,
+        ..ik_params(setup.home)
+    }
+}
+
 /// The reverse check of the unreactive plan, when the attempt carries one.
 pub fn reverse_check_of(
     setup: &TrialSetup<'_>,
     unreactive: Option<&Plan>,
 ) -> Result<Option<ReverseCheck>, RobotError> {
-    let ik = ik_params(setup.home);
+    let ik = reach_ik(setup);
     unreactive
         .map(|p| reverse_check(setup, p, &ik))
         .transpose()
