@@ -528,13 +528,7 @@ pub async fn get_trial(
     Path((id, n)): Path<(String, String)>,
 ) -> Result<Json<TrialDetailOut>, ApiError> {
     let id = SessionId::parse(&id)?;
-    let n: u32 = n.parse().map_err(|_| {
-        ApiError::new(
-            StatusCode::NOT_FOUND,
-            "not_found",
-            format!("trial {n:?} is not a trial number"),
-        )
-    })?;
+    let n = trial_number(&n)?;
     let session = state.sessions.get(&id)?;
     let (trial, trajectories) =
         tokio::task::spawn_blocking(move || session.trial_detail(n)).await??;
@@ -561,13 +555,7 @@ pub async fn enter_reward(
     ApiJson(req): ApiJson<EnterRewardRequest>,
 ) -> Result<Json<TrialOut>, ApiError> {
     let id = SessionId::parse(&id)?;
-    let n: u32 = n.parse().map_err(|_| {
-        ApiError::new(
-            StatusCode::NOT_FOUND,
-            "not_found",
-            format!("trial {n:?} is not a trial number"),
-        )
-    })?;
+    let n = trial_number(&n)?;
     let session = state.sessions.get(&id)?;
     let trial = tokio::task::spawn_blocking(move || session.enter_reward(n, req.reward)).await??;
     Ok(Json(trial_out(&trial)))
@@ -848,6 +836,17 @@ async fn forward_events(mut socket: WebSocket, mut events: broadcast::Receiver<S
             },
         }
     }
+}
+
+/// A trial number from its path segment; anything else names no trial (404).
+fn trial_number(n: &str) -> Result<u32, ApiError> {
+    n.parse().map_err(|_| {
+        ApiError::new(
+            StatusCode::NOT_FOUND,
+            "not_found",
+            format!("trial {n:?} is not a trial number"),
+        )
+    })
 }
 
 #[cfg(test)]

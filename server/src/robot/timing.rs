@@ -159,7 +159,7 @@ fn poses_at(plan: &Plan, times: &[f64]) -> Vec<Isometry3<f64>> {
 }
 
 /// The interval `[times[i], times[i + 1]]` holding `t` and the fraction of the way through it.
-fn bracket(times: &[f64], t: f64) -> (usize, f64) {
+pub(crate) fn bracket(times: &[f64], t: f64) -> (usize, f64) {
     let last = times.len() - 2;
     let i = times
         .partition_point(|x| *x <= t)
@@ -169,7 +169,8 @@ fn bracket(times: &[f64], t: f64) -> (usize, f64) {
     (i, s)
 }
 
-fn lerp(a: &[f64], b: &[f64], s: f64) -> Vec<f64> {
+/// The point a fraction `s` of the way from `a` to `b`.
+pub(crate) fn lerp(a: &[f64], b: &[f64], s: f64) -> Vec<f64> {
     a.iter().zip(b).map(|(x, y)| x + (y - x) * s).collect()
 }
 
@@ -253,6 +254,16 @@ mod tests {
             chain: f.model.arm(),
             lift_height: 0.12,
         })
+    }
+
+    #[test]
+    fn bracket_finds_the_interval_and_fraction() {
+        let times = [0.0, 0.01, 0.02, 0.03];
+        assert_eq!(bracket(&times, 0.0), (0, 0.0));
+        let (i, s) = bracket(&times, 0.015);
+        assert_eq!(i, 1);
+        assert!((s - 0.5).abs() < 1e-9);
+        assert_eq!(bracket(&times, 0.05), (2, 1.0));
     }
 
     #[test]

@@ -18,7 +18,7 @@ use super::spec::{RunId, SessionId, SessionSettings, trial_seed};
 use super::trial_record::{
     Selection, TRAJECTORY_ENCODING, Timings, TrialRecord, TrialTrajectories,
 };
-use crate::lab::{LearnerId, Learners};
+use crate::lab::{LearnerId, LearnerView, Learners};
 use crate::motion::{GraspSkill, PlanParams};
 use crate::robot::{Robot, RobotError, SimParams};
 use crate::scene::{DemonstratedGrasp, Oracle, Scene};
@@ -524,12 +524,7 @@ impl GraspSession {
             self.record(recording, n, &executed, &selection, &candidates);
         }
         if let Some(view) = told {
-            self.emit(SessionEvent::LearnerUpdated {
-                session: self.id.to_string(),
-                learner: self.learner.to_string(),
-                observations: view.observations.len(),
-                best_mean: view.best.map(|(_, mean)| mean),
-            });
+            self.emit_learner_updated(&view);
         }
         Ok(record)
     }
@@ -597,13 +592,18 @@ impl GraspSession {
             session: self.id.to_string(),
             trial: Box::new(record.clone()),
         });
+        self.emit_learner_updated(&view);
+        Ok(record)
+    }
+
+    /// Tells the event's listeners that the session's learner now holds `view`'s data.
+    fn emit_learner_updated(&self, view: &LearnerView) {
         self.emit(SessionEvent::LearnerUpdated {
             session: self.id.to_string(),
             learner: self.learner.to_string(),
             observations: view.observations.len(),
             best_mean: view.best.map(|(_, mean)| mean),
         });
-        Ok(record)
     }
 
     /// Waits until trial `n`'s reward is entered (true) or the run is asked to stop (false).

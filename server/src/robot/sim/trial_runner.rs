@@ -17,7 +17,7 @@ use crate::robot::model::RobotModel;
 use crate::robot::reach::{JointPath, ReachTolerance, ik_params, joint_path, unreachable_outcome};
 use crate::robot::reward::{LiftMeasurement, reward};
 use crate::robot::safety::{ReachMotion, SafetyLimits};
-use crate::robot::timing::fit_reach;
+use crate::robot::timing::{bracket, fit_reach, lerp};
 use crate::robot::trial::{Phase, PhaseSpan, ReverseCheck, Tracking, TrialOutcome, TrialSample};
 use crate::scene::{Scene, SceneInstance};
 
@@ -249,13 +249,13 @@ impl<'a> Trial<'a> {
         for k in 1..=steps {
             let t = plan.times[0] + k as f64 * dt;
             let (i, s) = bracket(&plan.times, t);
-            let q = lerp_vec(&path.q[i], &path.q[i + 1], s);
+            let q = lerp(&path.q[i], &path.q[i + 1], s);
             let v = rate(
                 &path.q[i],
                 &path.q[i + 1],
                 plan.times[i + 1] - plan.times[i],
             );
-            let f = lerp_vec(&plan.finger_angles[i], &plan.finger_angles[i + 1], s);
+            let f = lerp(&plan.finger_angles[i], &plan.finger_angles[i + 1], s);
             self.world.robot.drive_arm(&mut self.world.physics, &q, &v);
             self.world
                 .robot
@@ -328,7 +328,7 @@ impl<'a> Trial<'a> {
         for k in 1..=steps {
             let u = (k as f64 * params.dt / period).min(samples as f64);
             let i = (u.floor() as usize).min(samples - 1);
-            let q = lerp_vec(&path[i], &path[i + 1], u - i as f64);
+            let q = lerp(&path[i], &path[i + 1], u - i as f64);
             let v = rate(&path[i], &path[i + 1], period);
             self.world.robot.drive_arm(&mut self.world.physics, &q, &v);
             self.grip.drive(&mut self.world, params, self.plan.spread);
@@ -621,21 +621,6 @@ impl TrackingErrors {
     }
 }
 
-/// The interval `[times[i], times[i + 1]]` holding `t` and the fraction of the way through it.
-fn bracket(times: &[f64], t: f64) -> (usize, f64) {
-    let last = times.len() - 2;
-    let i = times
-        .partition_point(|x| *x <= t)
-        .saturating_sub(1)
-        .min(last);
-    let s = ((t - times[i]) / (times[i + 1] - times[i])).clamp(0.0, 1.0);
-    (i, s)
-}
-
-fn lerp_vec(a: &[f64], b: &[f64], s: f64) -> Vec<f64> {
-    a.iter().zip(b).map(|(x, y)| x + (y - x) * s).collect()
-}
-
 /// The joint velocities that move from `a` to `b` in `dt`.
 fn rate(a: &[f64], b: &[f64], dt: f64) -> Vec<f64> {
     a.iter().zip(b).map(|(x, y)| (y - x) / dt).collect()
@@ -654,16 +639,6 @@ fn minimum_jerk(s: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn bracket_finds_the_interval_and_fraction() {
-        let times = [0.0, 0.01, 0.02, 0.03];
-        assert_eq!(bracket(&times, 0.0), (0, 0.0));
-        let (i, s) = bracket(&times, 0.015);
-        assert_eq!(i, 1);
-        assert!((s - 0.5).abs() < 1e-9);
-        assert_eq!(bracket(&times, 0.05), (2, 1.0));
-    }
 
     #[test]
     fn minimum_jerk_runs_from_zero_to_one_smoothly() {
