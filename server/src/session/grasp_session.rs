@@ -283,6 +283,26 @@ impl GraspSession {
         let _ = self.events.send(event);
     }
 
+    /// Tells the event's listeners how far run `id` has come (`awaiting_reward`: the trial
+    /// it waits on for the operator's reward).
+    fn emit_run_progress(
+        &self,
+        id: &RunId,
+        completed: u32,
+        requested: u32,
+        state: RunState,
+        awaiting_reward: Option<u32>,
+    ) {
+        self.emit(SessionEvent::RunProgress {
+            session: self.id.to_string(),
+            run: id.to_string(),
+            completed,
+            requested,
+            state: state.as_str().into(),
+            awaiting_reward,
+        });
+    }
+
     /// The session's settings, trial count and runs; never waits for a trial in progress.
     pub fn view(&self) -> SessionView {
         SessionView {
@@ -897,14 +917,13 @@ impl GraspSession {
                     }
                     if record.awaiting_reward {
                         self.update_run(&id, |r| r.awaiting_reward = Some(record.n));
-                        self.emit(SessionEvent::RunProgress {
-                            session: self.id.to_string(),
-                            run: id.to_string(),
+                        self.emit_run_progress(
+                            &id,
                             completed,
-                            requested: trials,
-                            state: RunState::Running.as_str().into(),
-                            awaiting_reward: Some(record.n),
-                        });
+                            trials,
+                            RunState::Running,
+                            Some(record.n),
+                        );
                         let entered = self.wait_for_reward(record.n, &stop);
                         self.update_run(&id, |r| r.awaiting_reward = None);
                         // A stop (or an emergency stop) while waiting ends the run; the trial
@@ -914,14 +933,7 @@ impl GraspSession {
                             break;
                         }
                     }
-                    self.emit(SessionEvent::RunProgress {
-                        session: self.id.to_string(),
-                        run: id.to_string(),
-                        completed,
-                        requested: trials,
-                        state: RunState::Running.as_str().into(),
-                        awaiting_reward: None,
-                    });
+                    self.emit_run_progress(&id, completed, trials, RunState::Running, None);
                 }
                 Err(e) => {
                     end = (RunState::Failed, Some(e.to_string()));
@@ -953,14 +965,7 @@ impl GraspSession {
             requested = r.requested;
         });
         *lock(&self.active) = None;
-        self.emit(SessionEvent::RunProgress {
-            session: self.id.to_string(),
-            run: id.to_string(),
-            completed,
-            requested,
-            state: state.as_str().into(),
-            awaiting_reward: None,
-        });
+        self.emit_run_progress(id, completed, requested, state, None);
         self.emit(SessionEvent::SessionState {
             session: self.id.to_string(),
             state: "idle".into(),
