@@ -11,6 +11,15 @@ pub struct SimParams {
     pub dt: f64,
     /// Solver iterations per step; rapier runs them as substeps of `dt` (default `4`).
     pub solver_iterations: usize,
+    /// Gauss–Seidel sweeps of the velocity solve within each substep (rapier's
+    /// `num_internal_pgs_iterations`, default `4`; rapier's own default is 1). One sweep leaves
+    /// the friction of a squeezed light object unconverged: with it the 90 g paddle slid and
+    /// rolled 2–14 cm in a three-finger grip that holds it (the fingers press 15–30 N against
+    /// 0.9 N of weight) and its handle grasps scored 0.03–0.2; with 40 substeps, the converged
+    /// reference, the same grasps score 0.53–0.81, and 4 sweeps give that level (mean 0.66
+    /// against 0.66 over 8 grasps × 5 seeds, 0.13 with one sweep) for about 15 % more time per
+    /// step, where 40 substeps cost 10×.
+    pub solver_pgs_iterations: usize,
     /// Time the objects settle on the table before the reach, s (default `0.2`).
     pub settle_time: f64,
     /// A planned hand pose counts as reachable when inverse kinematics gets this close, m
@@ -81,6 +90,7 @@ impl Default for SimParams {
         Self {
             dt: 1.0 / 400.0,
             solver_iterations: 4,
+            solver_pgs_iterations: 4,
             settle_time: 0.2,
             reach_position_tolerance: 0.005,
             reach_orientation_tolerance: 0.05,

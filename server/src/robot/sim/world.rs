@@ -80,6 +80,7 @@ impl SimWorld {
         let ip = &mut physics.integration_parameters;
         ip.dt = params.dt as Real;
         ip.num_solver_iterations = params.solver_iterations;
+        ip.num_internal_pgs_iterations = params.solver_pgs_iterations;
         ip.friction_model = FrictionModel::Coulomb;
         let mut owners = HashMap::new();
 
