@@ -587,12 +587,13 @@ impl GraspSession {
         let t = Instant::now();
         // As for a measured reward: the learner's observation is committed before the trial,
         // so a crash between the two leaves a trial still awaiting (the operator enters it
-        // again), never a completed trial the learner was not told.
-        let view = self.learners.tell(&self.learner, &record.grasp, reward)?;
+        // again, and `tell_once` does not tell it twice), never a completed trial the learner
+        // was not told.
+        let (view, reward, seq) = self.tell_once(&record, reward)?;
         record.reward = reward;
         record.awaiting_reward = false;
         record.reward_entered_at = Some(now_rfc3339());
-        record.observation_seq = view.observations.last().map_or(-1, |o| o.seq);
+        record.observation_seq = seq;
         record.timings.commit += t.elapsed().as_secs_f64();
         let summary = serde_json::to_string(&record).expect("plain data serialises");
         if !self
@@ -614,6 +615,46 @@ impl GraspSession {
         });
         self.emit_learner_updated(&view);
         Ok(record)
+    }
+
+    /// Tells the learner the operator's reward for the awaiting trial `record` unless it holds
+    /// it already: an observation from a trial, of the trial's grasp (bit for bit), stored after
+    /// the trial was. That is what a crash between the tell and the trial's update leaves; the
+    /// operator's next entry then completes the trial with the reward the learner learned
+    /// (the first entry's, which the operator never saw acknowledged) instead of a second
+    /// observation. Returns the learner's view, the reward and the observation's sequence
+    /// number.
+    fn tell_once(
+        &self,
+        record: &TrialRecord,
+        reward: f64,
+    ) -> Result<(LearnerView, f64, i64), SessionError> {
+        let view = self.learners.view(&self.learner)?;
+        let told = view
+            .observations
+            .iter()
+            .rev()
+            .find(|o| {
+                o.source == ObservationSource::Trial
+                    && o.x == record.grasp
+                    && o.created_at >= record.created_at
+            })
+            .map(|o| (o.reward, o.seq));
+        if let Some((told, seq)) = told {
+            if told != reward {
+                tracing::warn!(
+                    session = %self.id,
+                    n = record.n,
+                    told,
+                    entered = reward,
+                    "the learner was told this trial's reward before a crash; that reward stands"
+                );
+            }
+            return Ok((view, told, seq));
+        }
+        let view = self.learners.tell(&self.learner, &record.grasp, reward)?;
+        let seq = view.observations.last().map_or(-1, |o| o.seq);
+        Ok((view, reward, seq))
     }
 
     /// Tells the event's listeners that the session's learner now holds `view`'s data.

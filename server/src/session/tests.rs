@@ -444,6 +444,44 @@ fn a_trial_without_a_measured_reward_waits_for_the_operators_and_only_then_tells
 }
 
 #[test]
+fn an_operators_reward_the_learner_heard_before_a_crash_is_not_told_twice() {
+    let dir = tempfile::tempdir().unwrap();
+    let store = Arc::new(Store::open(dir.path()).unwrap());
+    let (id, learner, prior, grasp) = {
+        let (learners, sessions) = operator_lab(&store);
+        let session = sessions.create(spec("wooden-box")).unwrap();
+        let learner = session.learner().clone();
+        let prior = learners.view(&learner).unwrap().observations.len();
+        let first = session.run_one().unwrap();
+        assert!(first.awaiting_reward);
+        // The first entry's tell, committed; the server dies before the trial's update.
+        learners.tell(&learner, &first.grasp, 0.75).unwrap();
+        (session.id().clone(), learner, prior, first.grasp)
+    };
+    let (learners, sessions) = operator_lab(&store);
+    let session = sessions.get(&id).unwrap();
+    assert_eq!(session.view().awaiting_reward, Some(1));
+    // The operator enters it again, with another value: the learner's stands, told once.
+    let done = session.enter_reward(1, 0.5).unwrap();
+    assert_eq!((done.reward, done.awaiting_reward), (0.75, false));
+    assert_eq!(done.observation_seq, prior as i64);
+    let told = learners.view(&learner).unwrap().observations;
+    assert_eq!(told.len(), prior + 1, "told once");
+    assert_eq!(
+        (told[prior].x.clone(), told[prior].reward),
+        (grasp.to_vec(), 0.75)
+    );
+    assert_eq!(session.trials(0, 1).unwrap()[0], done);
+    // A later trial of the same session is told as usual.
+    let second = session.run_one().unwrap();
+    session.enter_reward(second.n, 0.25).unwrap();
+    assert_eq!(
+        learners.view(&learner).unwrap().observations.len(),
+        prior + 2
+    );
+}
+
+#[test]
 fn a_run_waits_for_each_operators_reward_and_a_stop_while_it_waits_ends_it() {
     let store = Arc::new(Store::in_memory().unwrap());
     let (_, sessions) = operator_lab(&store);
