@@ -609,6 +609,11 @@ impl GraspSession {
         drop(awaiting);
         self.reward_entered.notify_all();
         tracing::info!(session = %self.id, n, reward, "operator's reward entered");
+        if let Some(recording) = &self.recording {
+            if let Err(e) = recording.log_entered_reward(n, reward) {
+                tracing::warn!(session = %self.id, n, "recording the entered reward: {e}");
+            }
+        }
         self.emit(SessionEvent::TrialFinished {
             session: self.id.to_string(),
             trial: Box::new(record.clone()),
@@ -783,7 +788,7 @@ impl GraspSession {
             unreactive_plan: executed.planned.attempt.unreactive_plan.as_ref(),
             outcome: &executed.outcome,
             learner: LearnerFrame {
-                reward: executed.outcome.reward,
+                reward: (!executed.outcome.awaits_operator).then_some(executed.outcome.reward),
                 mean: s.mean,
                 std: s.std,
                 exploitation: s.exploitation,

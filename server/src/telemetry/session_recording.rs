@@ -19,8 +19,9 @@ use crate::scene::Scene;
 
 /// The learner's view of one trial, for the scalars and the candidates.
 pub struct LearnerFrame<'a> {
-    /// The reward the robot returned.
-    pub reward: f64,
+    /// The reward the robot returned; `None` while the trial awaits the operator's (logged by
+    /// [`SessionRecording::log_entered_reward`] once entered).
+    pub reward: Option<f64>,
     /// μ at the chosen grasp.
     pub mean: f64,
     /// σ at the chosen grasp.
@@ -123,6 +124,17 @@ impl SessionRecording {
         self.grpc.as_ref().map(GrpcLease::url)
     }
 
+    /// Logs the reward the operator entered for trial `n`, on the trial's place on the `trial`
+    /// timeline, and flushes it.
+    pub fn log_entered_reward(&self, n: u32, reward: f64) -> anyhow::Result<()> {
+        let rec = &self.rec;
+        rec.reset_time();
+        rec.set_time_sequence("trial", i64::from(n));
+        rec.log("trial/reward", &Scalars::single(reward))?;
+        rec.flush_with_timeout(FLUSH_TIMEOUT)?;
+        Ok(())
+    }
+
     /// Logs one trial and flushes it to the file.
     pub fn log_trial(&self, t: &SessionTrialFrame<'_>) -> anyhow::Result<()> {
         let rec = &self.rec;
@@ -192,7 +204,9 @@ impl SessionRecording {
         if let Some((resolution, merit)) = l.merit_grid {
             rec.log("learner/merit", &merit_image(resolution, merit))?;
         }
-        rec.log("trial/reward", &Scalars::single(l.reward))?;
+        if let Some(reward) = l.reward {
+            rec.log("trial/reward", &Scalars::single(reward))?;
+        }
         rec.log("trial/mean", &Scalars::single(l.mean))?;
         rec.log("trial/std", &Scalars::single(l.std))?;
         rec.log("trial/exploitation", &Scalars::single(l.exploitation))?;
