@@ -635,13 +635,18 @@ pub struct GraspUploadOut {
     pub told: usize,
     /// The trials run for grasps without a reward (committed, marked `uploaded`).
     pub trials: Vec<TrialOut>,
+    /// Indexes (in the upload) of grasps without a reward not run because the last trial
+    /// awaits the operator's reward (a driver that measures none); enter it
+    /// (`POST .../trials/{n}/reward`) and upload them again.
+    pub not_run: Vec<usize>,
 }
 
 /// Upload demonstrated grasps that join the learner's data. JSON (`{"grasps": [{"x": [...],
 /// "reward": r}]}`) or CSV (`text/csv`, the scene format: header `x,y,z,rx,ry,rz,reward`).
 /// A grasp with a reward is told as prior data; a JSON grasp without one is run on the session's
 /// robot first (a committed trial) and told its measured reward. Every grasp is checked before
-/// anything changes.
+/// anything changes. On a robot whose operator enters the rewards, the first such trial waits
+/// for the reward and the grasps after it are listed in `not_run`.
 #[utoipa::path(post, path = "/api/sessions/{id}/grasps", tag = "sessions",
     params(("id" = String, Path, description = "Session id", pattern = "^[A-Za-z0-9_-]{1,64}$")),
     request_body(content(
@@ -700,6 +705,7 @@ pub async fn upload_grasps(
     Ok(Json(GraspUploadOut {
         told: upload.told,
         trials: upload.trials.iter().map(trial_out).collect(),
+        not_run: upload.not_run,
     }))
 }
 

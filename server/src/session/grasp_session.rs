@@ -63,6 +63,10 @@ pub struct GraspUpload {
     pub told: usize,
     /// Trials run for the grasps without a reward, in order.
     pub trials: Vec<TrialRecord>,
+    /// Indexes (in the upload) of grasps without a reward that were not run because the last
+    /// trial awaits the operator's reward: the learner must hear of it before the next trial.
+    /// Enter that reward and upload them again.
+    pub not_run: Vec<usize>,
 }
 
 /// Grid points per axis of the merit landscape (grasp x against y) logged per trial.
@@ -867,11 +871,24 @@ impl GraspSession {
                 .tell_from(&self.learner, &o.x, o.reward, ObservationSource::Prior)?;
             told += 1;
         }
-        let mut trials = Vec::new();
-        for g in grasps.iter().filter(|g| g.reward.is_none()) {
+        let mut trials: Vec<TrialRecord> = Vec::new();
+        let mut not_run = Vec::new();
+        for (i, g) in grasps
+            .iter()
+            .enumerate()
+            .filter(|(_, g)| g.reward.is_none())
+        {
+            if trials.last().is_some_and(|t| t.awaiting_reward) {
+                not_run.push(i);
+                continue;
+            }
             trials.push(self.trial_of(None, Some(g.params))?);
         }
-        Ok(GraspUpload { told, trials })
+        Ok(GraspUpload {
+            told,
+            trials,
+            not_run,
+        })
     }
 
     /// Starts a background run of `trials` trials on a thread of its own; refused while another

@@ -482,6 +482,35 @@ fn an_operators_reward_the_learner_heard_before_a_crash_is_not_told_twice() {
 }
 
 #[test]
+fn uploaded_grasps_after_one_that_awaits_the_operators_reward_are_listed_not_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let store = Arc::new(Store::open(dir.path()).unwrap());
+    let (learners, sessions) = operator_lab(&store);
+    let session = sessions.create(spec("wooden-box")).unwrap();
+    let prior = learners.view(session.learner()).unwrap().observations.len();
+    let grasp = |x: f64, reward| UploadedGrasp {
+        params: [x, -0.02, 0.14, 0.0, 0.0, 0.0],
+        reward,
+    };
+    let upload = session
+        .add_grasps(&[grasp(0.0, None), grasp(0.01, Some(0.5)), grasp(0.02, None)])
+        .unwrap();
+    assert_eq!(upload.told, 1);
+    assert_eq!(upload.trials.len(), 1);
+    assert!(upload.trials[0].awaiting_reward && upload.trials[0].uploaded);
+    assert_eq!(upload.not_run, vec![2]);
+    assert_eq!(session.view().trials, 1);
+    assert_eq!(
+        learners.view(session.learner()).unwrap().observations.len(),
+        prior + 1
+    );
+    // Once the reward is in, the grasp left over runs.
+    session.enter_reward(1, 0.4).unwrap();
+    let again = session.add_grasps(&[grasp(0.02, None)]).unwrap();
+    assert_eq!((again.trials.len(), again.not_run.len()), (1, 0));
+}
+
+#[test]
 fn a_run_waits_for_each_operators_reward_and_a_stop_while_it_waits_ends_it() {
     let store = Arc::new(Store::in_memory().unwrap());
     let (_, sessions) = operator_lab(&store);
