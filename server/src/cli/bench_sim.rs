@@ -92,7 +92,7 @@ pub fn bench(args: &SimBenchArgs) -> anyhow::Result<String> {
     );
     let started = Instant::now();
     let mut report = format!(
-        "grasplab bench sim: scene {}, {} trials, one thread\n\n| trial | seed | grasp | reward | lifted | reach touch N | simulated s | wall s | × real time | steps | µs/step |\n|---:|---:|---|---:|---|---:|---:|---:|---:|---:|---:|\n",
+        "grasplab bench sim: scene {}, {} trials, one thread\n\n| trial | seed | grasp | reward | lifted | reach touch N | tracking max / rms mm | clutter touches | reverse hit | simulated s | wall s | × real time | steps | µs/step |\n|---:|---:|---|---:|---|---:|---:|---:|---|---:|---:|---:|---:|---:|\n",
         args.scene, args.trials
     );
     let mut factors = Vec::new();
@@ -131,7 +131,7 @@ pub fn bench(args: &SimBenchArgs) -> anyhow::Result<String> {
             totals.wall += span.wall_time;
         }
         report += &format!(
-            "| {} | {} | {} | {:.3} | {} | {:.1} | {:.2} | {:.3} | {:.1} | {} | {:.0} |\n",
+            "| {} | {} | {} | {:.3} | {} | {:.1} | {:.2} / {:.2} | {} | {} | {:.2} | {:.3} | {:.1} | {} | {:.0} |\n",
             k + 1,
             seed,
             grasp.map(|v| format!("{v:.4}")).join(","),
@@ -142,6 +142,14 @@ pub fn bench(args: &SimBenchArgs) -> anyhow::Result<String> {
                 "no"
             },
             o.reach_touch.peak_force,
+            o.tracking.max_position_error * 1e3,
+            o.tracking.rms_position_error * 1e3,
+            o.clutter_contacts.len(),
+            match &o.reverse_check {
+                Some(r) if r.would_hit => "yes",
+                Some(_) => "no",
+                None => "–",
+            },
             o.trial_time,
             o.wall_time,
             o.real_time_factor(),

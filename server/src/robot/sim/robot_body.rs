@@ -11,7 +11,7 @@ use std::path::Path;
 
 use nalgebra::Isometry3;
 use rapier3d::dynamics::{
-    JointAxis, MotorModel, Multibody, MultibodyDofCoupling, MultibodyJointHandle,
+    JointAxesMask, JointAxis, MotorModel, Multibody, MultibodyDofCoupling, MultibodyJointHandle,
 };
 use rapier3d::prelude::*;
 use rapier3d_urdf::{UrdfLoaderOptions, UrdfRobot};
@@ -199,6 +199,12 @@ impl RobotBody {
                 max_force: limit.effort,
             };
             servo.install(mb, *joint);
+            // The controller clamps every arm target to the joint's limits and the stiff servo
+            // tracks it within millimetres, so rapier's limit constraint on an arm joint never
+            // acts; it is dropped because each one costs a solve with the 15-DOF mass matrix
+            // in every step.
+            let data = &mut mb.link_mut(joint.link).expect("link").joint.data;
+            data.limit_axes.remove(JointAxesMask::ANG_X);
         }
         let finger = Motor {
             model: MotorModel::ForceBased,
