@@ -1,5 +1,6 @@
-//! Behaviour of the simulated robot: lifting a good grasp, missing the object, determinism,
-//! tracking, and fingers that stall on the object instead of passing through it.
+//! Behaviour of the simulated robot: lifting a good grasp, a light object that does not slide
+//! in the grip, missing the object, determinism, tracking, and fingers that stall on the object
+//! instead of passing through it.
 
 use nalgebra::{Isometry3, Vector3};
 
@@ -56,6 +57,42 @@ fn a_good_grasp_of_the_box_lifts_it_with_a_high_reward() {
         outcome.stalled,
         vec![true; 3],
         "every finger stalled on the box"
+    );
+}
+
+/// Three fingers round the paddle's overhanging handle, the palm 4.5 cm above the blade's plane.
+const PADDLE_HANDLE_GRASP: [f64; 6] = [-0.13, -0.04, 0.045, 0.0, 0.0, 0.0];
+
+/// The paddle weighs 90 g and the fingers press it with 15–30 N: a grip that holds it many times
+/// over must not let it slide. With one Gauss–Seidel sweep per substep (rapier's default) its
+/// friction did not converge and it slid centimetres in the fingers.
+#[test]
+fn a_light_object_gripped_by_three_fingers_does_not_slide_in_them() {
+    let scene = scene("paddle");
+    let skill = load_scene_skill(&scene).unwrap();
+    let slip = |params: SimParams, seed| {
+        let reward_params = params.reward;
+        let robot = SimRobot::new(scene.clone(), params, seed).unwrap();
+        let outcome = trial(&robot, &skill, PADDLE_HANDLE_GRASP);
+        assert!(outcome.abort.is_none(), "{:?}", outcome.abort);
+        assert!(outcome.lift.lifted(&reward_params), "{:?}", outcome.lift);
+        (outcome.lift.slip, outcome.reward)
+    };
+    for seed in [2, 3] {
+        let (slip, reward) = slip(SimParams::default(), seed);
+        assert!(
+            slip < 0.005 && reward > 0.5,
+            "seed {seed}: slipped {slip} m, reward {reward}"
+        );
+    }
+    let one_sweep = SimParams {
+        solver_pgs_iterations: 1,
+        ..SimParams::default()
+    };
+    let (slip, reward) = slip(one_sweep, 2);
+    assert!(
+        slip > 0.01,
+        "one sweep: slipped only {slip} m (reward {reward})"
     );
 }
 
