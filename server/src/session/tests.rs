@@ -10,8 +10,11 @@ use crate::robot::{DummyRobot, Robot, RobotError};
 use crate::scene::{Scene, SceneLibrary};
 use crate::store::Store;
 
-/// Dummy robots whose reward sites are the scene's demonstrated grasps.
-struct DummyFactory;
+/// Dummy robots whose reward sites are the scene's demonstrated grasps; with `operator_judged`,
+/// robots that measure no reward, as a driver whose operator judges every trial.
+struct DummyFactory {
+    operator_judged: bool,
+}
 
 impl RobotFactory for DummyFactory {
     fn build(
@@ -23,18 +26,32 @@ impl RobotFactory for DummyFactory {
     ) -> Result<Box<dyn Robot>, RobotError> {
         let sites =
             scene_demonstrated_grasps(scene).map_err(|e| RobotError::Backend(e.to_string()))?;
-        Ok(Box::new(DummyRobot::new(scene.clone(), &sites, 0.03, seed)))
+        let robot = DummyRobot::new(scene.clone(), &sites, 0.03, seed);
+        Ok(if self.operator_judged {
+            Box::new(OperatorJudged(robot))
+        } else {
+            Box::new(robot)
+        })
     }
 }
 
 fn lab(store: &Arc<Store>) -> (Arc<Learners>, Sessions) {
+    lab_of(store, false)
+}
+
+/// A lab whose sessions' robots leave every reward to the operator.
+fn operator_lab(store: &Arc<Store>) -> (Arc<Learners>, Sessions) {
+    lab_of(store, true)
+}
+
+fn lab_of(store: &Arc<Store>, operator_judged: bool) -> (Arc<Learners>, Sessions) {
     let learners = Arc::new(Learners::load(store.clone()).unwrap());
     let sessions = Sessions::load(
         store.clone(),
         learners.clone(),
         Arc::new(Demonstrations::load(store.clone()).unwrap()),
         Arc::new(SceneLibrary::shipped()),
-        Arc::new(DummyFactory),
+        Arc::new(DummyFactory { operator_judged }),
     )
     .unwrap();
     (learners, sessions)
@@ -284,7 +301,9 @@ fn a_session_in_a_clutter_scene_carries_its_objects_measured_oracle() {
         learners,
         Arc::new(Demonstrations::load(store.clone()).unwrap()),
         Arc::new(SceneLibrary::shipped().with_oracle_dir(&oracles)),
-        Arc::new(DummyFactory),
+        Arc::new(DummyFactory {
+            operator_judged: false,
+        }),
     )
     .unwrap();
     let clutter = sessions.create(spec("wooden-box-clutter")).unwrap();
@@ -295,7 +314,7 @@ fn a_session_in_a_clutter_scene_carries_its_objects_measured_oracle() {
     assert!(clutter.view().oracle.unwrap().mean > 0.5);
 }
 
-/// A dummy robot that measures no reward, as a driver whose operator judges every trial.
+/// A dummy robot that measures no reward.
 struct OperatorJudged(DummyRobot);
 
 impl Robot for OperatorJudged {
@@ -324,41 +343,6 @@ impl Robot for OperatorJudged {
     fn reset(&self, seed: u64) -> Result<(), RobotError> {
         self.0.reset(seed)
     }
-}
-
-struct OperatorFactory;
-
-impl RobotFactory for OperatorFactory {
-    fn build(
-        &self,
-        backend: Backend,
-        driver: Option<&str>,
-        scene: &Scene,
-        seed: u64,
-    ) -> Result<Box<dyn Robot>, RobotError> {
-        let sites =
-            scene_demonstrated_grasps(scene).map_err(|e| RobotError::Backend(e.to_string()))?;
-        let _ = (backend, driver);
-        Ok(Box::new(OperatorJudged(DummyRobot::new(
-            scene.clone(),
-            &sites,
-            0.03,
-            seed,
-        ))))
-    }
-}
-
-fn operator_lab(store: &Arc<Store>) -> (Arc<Learners>, Sessions) {
-    let learners = Arc::new(Learners::load(store.clone()).unwrap());
-    let sessions = Sessions::load(
-        store.clone(),
-        learners.clone(),
-        Arc::new(Demonstrations::load(store.clone()).unwrap()),
-        Arc::new(SceneLibrary::shipped()),
-        Arc::new(OperatorFactory),
-    )
-    .unwrap();
-    (learners, sessions)
 }
 
 #[test]
