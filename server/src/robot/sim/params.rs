@@ -17,8 +17,10 @@ pub struct SimParams {
     /// rolled 2–14 cm in a three-finger grip that holds it (the fingers press 15–30 N against
     /// 0.9 N of weight) and its handle grasps scored 0.03–0.2; with 40 substeps, the converged
     /// reference, the same grasps score 0.53–0.81, and 4 sweeps give that level (mean 0.66
-    /// against 0.66 over 8 grasps × 5 seeds, 0.13 with one sweep) for about 15 % more time per
-    /// step, where 40 substeps cost 10×.
+    /// against 0.66 over 8 grasps × 5 seeds, 0.13 with one sweep) for little time:
+    /// `grasplab bench sim --scene wooden-box` ran its 7 trials at 8.7–9.1× real time with 4
+    /// sweeps and at 9.4× with one (single runs, the rewards not the same trial for trial),
+    /// where 40 substeps cost 10× the wall time of 4.
     pub solver_pgs_iterations: usize,
     /// Time the objects settle on the table before the reach, s (default `0.2`).
     pub settle_time: f64,
