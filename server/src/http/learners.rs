@@ -33,7 +33,9 @@ pub struct CreateLearnerRequest {
     pub kernel_widths: Option<Vec<f64>>,
     /// Prior observations, e.g. demonstrated grasps with their rewards.
     pub initial: Option<Vec<ObservationIn>>,
-    /// Fit the kernel widths to `initial` by maximum marginal likelihood (default false).
+    /// Fit the kernel widths by maximum marginal likelihood (default false): to `initial` at
+    /// creation, then to all observations after every tell up to 128 of them and at 256 and
+    /// 512 (each fit is committed with the observation that triggered it).
     pub fit_widths: Option<bool>,
 }
 
@@ -63,7 +65,7 @@ pub struct Hyperparameters {
     pub noise_std: f64,
     /// Kernel widths in use (fitted ones when `fit_widths`).
     pub kernel_widths: Vec<f64>,
-    /// Whether the widths were fitted to the initial data.
+    /// Whether the widths are fitted to the data (`kernel_widths` is then the latest fit).
     pub fit_widths: bool,
 }
 

@@ -44,7 +44,8 @@ pub struct CreateLearner {
     pub kernel_widths: Option<Vec<f64>>,
     /// Prior observations (demonstrated grasps with rewards).
     pub initial: Vec<Observation>,
-    /// Fit the kernel widths to the initial data by maximum marginal likelihood.
+    /// Fit the kernel widths to the data by maximum marginal likelihood: to the initial data
+    /// at creation, and again as observations are told ([`REFIT_EVERY_TELL_UP_TO`]).
     pub fit_widths: bool,
 }
 
@@ -66,6 +67,24 @@ struct Hosted {
 }
 
 impl Hosted {
+    /// Records a committed observation and returns the new view.
+    fn push_observation(
+        &mut self,
+        seq: i64,
+        x: &[f64],
+        reward: f64,
+        source: ObservationSource,
+    ) -> LearnerView {
+        self.observations.push(ObservationRecord {
+            seq,
+            x: x.to_vec(),
+            reward,
+            source,
+            created_at: now_rfc3339(),
+        });
+        self.view()
+    }
+
     fn view(&self) -> LearnerView {
         LearnerView {
             record: self.record.clone(),
@@ -73,6 +92,19 @@ impl Hosted {
             best: self.learner.best().map(|(i, _, mean)| (i, mean)),
         }
     }
+}
+
+/// A learner whose widths are fitted refits them after every tell while it holds at most this
+/// many observations (one fit costs O(N³) per likelihood evaluation, a few hundred of them:
+/// about 40 ms at N = 100), and then once more at each doubling up to [`LAST_REFIT`].
+pub const REFIT_EVERY_TELL_UP_TO: usize = 128;
+/// The largest number of observations at which the widths are refitted (a few seconds of work);
+/// beyond it they stay as fitted there.
+pub const LAST_REFIT: usize = 512;
+
+/// Whether a learner with fitted widths refits them when it reaches `n` observations.
+fn refits_at(n: usize) -> bool {
+    n >= 2 && (n <= REFIT_EVERY_TELL_UP_TO || (n <= LAST_REFIT && n.is_power_of_two()))
 }
 
 /// The hosted learners. Reads of one learner run concurrently; a tell waits for asks in flight.
@@ -208,6 +240,25 @@ impl Learners {
         let mut hosted = write(&h);
         // Validate on a throw-away check first so that a refused tell writes nothing.
         Learner::check_observation(hosted.learner.bounds(), x, reward)?;
+        let refit = hosted.record.fit_widths && refits_at(hosted.observations.len() + 1);
+        if refit {
+            // The refitted model is built first and committed with the observation, so that
+            // what is stored is what answers, and a failed commit changes nothing.
+            let mut next = hosted.learner.clone();
+            next.tell(x, reward)
+                .expect("the observation was validated above");
+            next.fit_widths(&WidthFit::default());
+            let seq = self.store.append_observation_with_params(
+                id.as_str(),
+                x,
+                reward,
+                source,
+                Some(next.params()),
+            )?;
+            hosted.record.params = next.params().clone();
+            hosted.learner = next;
+            return Ok(hosted.push_observation(seq, x, reward, source));
+        }
         let seq = self
             .store
             .append_observation(id.as_str(), x, reward, source)?;
@@ -215,14 +266,7 @@ impl Learners {
             .learner
             .tell(x, reward)
             .expect("the observation was validated above");
-        hosted.observations.push(ObservationRecord {
-            seq,
-            x: x.to_vec(),
-            reward,
-            source,
-            created_at: now_rfc3339(),
-        });
-        Ok(hosted.view())
+        Ok(hosted.push_observation(seq, x, reward, source))
     }
 
     /// The posterior mean μ(x) and latent standard deviation σ(x) of a learner at `x`.
@@ -325,6 +369,72 @@ mod tests {
         assert_eq!(v.best.unwrap().0, 1);
         lab.delete(&id).unwrap();
         assert!(matches!(lab.view(&id), Err(LabError::NotFound(_))));
+    }
+
+    #[test]
+    fn fitted_widths_are_refitted_as_data_arrives_and_a_reload_rebuilds_the_refitted_model() {
+        // A reward that varies on a scale of 0.05 in a range of 1, of which the initial data
+        // (two distant points) say nothing.
+        let reward = |x: f64| 0.5 + 0.4 * (x / 0.05).sin();
+        let dir = tempfile::tempdir().unwrap();
+        let (id, initial, refitted, answer) = {
+            let lab = Learners::load(Arc::new(Store::open(dir.path()).unwrap())).unwrap();
+            let (id, view) = lab
+                .create(CreateLearner {
+                    bounds: vec![[0.0, 1.0]],
+                    initial: [0.1, 0.9]
+                        .iter()
+                        .map(|&x| Observation {
+                            x: vec![x],
+                            reward: reward(x),
+                        })
+                        .collect(),
+                    fit_widths: true,
+                    ..CreateLearner::default()
+                })
+                .unwrap();
+            for i in 0..40 {
+                let x = i as f64 / 39.0;
+                lab.tell(&id, &[x], reward(x)).unwrap();
+            }
+            let refitted = lab.view(&id).unwrap().record.params.kernel_widths[0];
+            let answer = lab.ask(&id).unwrap().x;
+            (id, view.record.params.kernel_widths[0], refitted, answer)
+        };
+        assert!(
+            refitted < initial / 3.0,
+            "initial {initial}, after 40 tells {refitted}"
+        );
+        let lab = Learners::load(Arc::new(Store::open(dir.path()).unwrap())).unwrap();
+        assert_eq!(
+            lab.view(&id).unwrap().record.params.kernel_widths[0],
+            refitted
+        );
+        assert_eq!(lab.ask(&id).unwrap().x, answer);
+    }
+
+    #[test]
+    fn widths_given_by_the_client_are_never_refitted() {
+        let lab = Learners::load(Arc::new(Store::in_memory().unwrap())).unwrap();
+        let (id, _) = lab.create(spec()).unwrap();
+        for i in 0..10 {
+            lab.tell(&id, &[i as f64 / 10.0], 0.5).unwrap();
+        }
+        assert_eq!(
+            lab.view(&id).unwrap().record.params.kernel_widths,
+            vec![0.15]
+        );
+    }
+
+    #[test]
+    fn refits_follow_the_schedule() {
+        let at: Vec<usize> = (1..=1100).filter(|&n| refits_at(n)).collect();
+        assert_eq!(at.len(), 127 + 2);
+        assert_eq!(&at[..2], &[2, 3]);
+        assert_eq!(
+            &at[at.len() - 3..],
+            &[REFIT_EVERY_TELL_UP_TO, 256, LAST_REFIT]
+        );
     }
 
     #[test]

@@ -17,9 +17,12 @@ pub struct WidthFit {
     pub iterations: usize,
     /// Smallest allowed width as a fraction of the range (default: `1e-3`).
     pub min_fraction: f64,
-    /// Largest allowed width as a fraction of the range (default: `1`: wider kernels are not
-    /// identifiable from data inside the box, and few demonstrations otherwise drive the
-    /// likelihood to ever wider kernels).
+    /// Largest allowed width as a fraction of the range (default: `0.5`). A width at the whole
+    /// range says the reward does not depend on that dimension; few demonstrations that barely
+    /// vary in it (the grasps' tilts) drive the likelihood there, and the mode search then runs
+    /// to that dimension's bounds at no predicted cost. In the grasp sessions of `bench grasp`
+    /// a cap of the whole range left the learners exploring at the bounds of the tilts and the
+    /// turn (see the README's "bench grasp").
     pub max_fraction: f64,
 }
 
@@ -29,7 +32,7 @@ impl Default for WidthFit {
             start_fractions: vec![0.05, 0.15, 0.4],
             iterations: 60,
             min_fraction: 1e-3,
-            max_fraction: 1.0,
+            max_fraction: 0.5,
         }
     }
 }

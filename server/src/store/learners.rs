@@ -15,7 +15,8 @@ pub struct LearnerRecord {
     pub bounds: Bounds,
     /// Hyperparameters and search settings (with the kernel widths in use).
     pub params: LearnerParams,
-    /// Whether the widths were fitted to the initial data.
+    /// Whether the widths are fitted to the data (at creation and as observations are told;
+    /// `params` then holds the latest fit).
     pub fit_widths: bool,
 }
 
@@ -133,6 +134,20 @@ impl Store {
         reward: f64,
         source: ObservationSource,
     ) -> Result<i64, StoreError> {
+        self.append_observation_with_params(learner_id, x, reward, source, None)
+    }
+
+    /// Like [`append_observation`](Self::append_observation), and when `params` is given
+    /// stores them as the learner's settings in the same transaction (hyperparameters refitted
+    /// with this observation), so that a restart rebuilds exactly the model that was answered.
+    pub fn append_observation_with_params(
+        &self,
+        learner_id: &str,
+        x: &[f64],
+        reward: f64,
+        source: ObservationSource,
+        params: Option<&LearnerParams>,
+    ) -> Result<i64, StoreError> {
         let mut conn = self.conn();
         let tx = conn.transaction()?;
         let seq: i64 = tx.query_row(
@@ -144,6 +159,12 @@ impl Store {
             "INSERT INTO observations (learner_id, seq, x, reward, source, created_at) VALUES (?1, ?2, ?3, ?4, ?5, ?6)",
             params![learner_id, seq, json(&x), reward, source.as_str(), now_rfc3339()],
         )?;
+        if let Some(p) = params {
+            tx.execute(
+                "UPDATE learners SET params = ?2 WHERE id = ?1",
+                params![learner_id, json(p)],
+            )?;
+        }
         tx.commit()?;
         Ok(seq)
     }
