@@ -450,3 +450,69 @@ fn plan_of(path: &super::protocol::HandPathMsg) -> Result<Plan, ProtocolError> {
             - path.times.first().copied().unwrap_or(0.0),
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::robot::sim::SimParams;
+    use crate::scene::{SceneLibrary, SceneName};
+
+    /// The driver-side half of the watchdog: a server that resets the robot and then falls
+    /// silent (a crashed process, a pulled cable) gets the arm stopped, a `stopped` naming the
+    /// watchdog, and the connection closed — and heartbeats until then.
+    #[test]
+    fn the_driver_stops_the_arm_and_hangs_up_when_the_server_falls_silent() {
+        let name = SceneName::new("wooden-box").unwrap();
+        let scene = SceneLibrary::shipped().load(&name).unwrap().scene;
+        let robot = Arc::new(SimRobot::new(scene, SimParams::default(), 1).unwrap());
+        let listener = TcpListener::bind("127.0.0.1:0").unwrap();
+        let addr = listener.local_addr().unwrap();
+        let params = DriverParams {
+            watchdog_timeout: 0.3,
+            ..DriverParams::default()
+        };
+        std::thread::spawn(move || serve(listener, robot, String::new(), params));
+        let (mut ws, _) = tungstenite::connect(format!("ws://{addr}")).unwrap();
+        let first = ws.read().unwrap();
+        let hello = DriverMessage::parse_hello(first.to_text().unwrap()).unwrap();
+        assert_eq!(hello.watchdog_timeout, 0.3);
+        ws.send(Message::text(ServerMessage::Reset { seed: 2 }.to_text()))
+            .unwrap();
+        let silent_since = Instant::now();
+        let (mut ready, mut heartbeats, mut stopped) = (false, 0, None);
+        while stopped.is_none() {
+            assert!(
+                silent_since.elapsed() < Duration::from_secs(10),
+                "no stopped after 10 s of silence"
+            );
+            let text = match ws.read() {
+                Ok(Message::Text(t)) => t,
+                Ok(_) => continue,
+                Err(e) => panic!("the connection ended before a stopped: {e}"),
+            };
+            match DriverMessage::parse(text.as_str()).unwrap() {
+                DriverMessage::Ready { seed: 2 } => ready = true,
+                DriverMessage::Heartbeat { .. } => heartbeats += 1,
+                DriverMessage::Stopped { reason } => {
+                    stopped = Some((reason, silent_since.elapsed().as_secs_f64()));
+                }
+                other => panic!("unexpected {other:?}"),
+            }
+        }
+        let (reason, after) = stopped.unwrap();
+        assert!(ready, "the reset was answered");
+        assert!(reason.contains("watchdog"), "{reason}");
+        assert!(after >= 0.3, "stopped after {after} s of silence");
+        assert!(
+            heartbeats >= 2,
+            "{heartbeats} heartbeats while the server was silent"
+        );
+        // Then the driver hangs up.
+        loop {
+            match ws.read() {
+                Ok(Message::Close(_)) | Err(_) => break,
+                Ok(_) => {}
+            }
+        }
+    }
+}
