@@ -33,14 +33,16 @@ const SEND_TIMEOUT: Duration = Duration::from_secs(5);
 #[derive(Debug, Default, Deserialize, Serialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct SessionLearnerIn {
-    /// Prior standard deviation σ_a of the reward, in [1e-6, 1e6] (default 0.75).
+    /// Prior standard deviation σ_a of the reward, in [1e-6, 1e6] (default 0.5 in sessions,
+    /// below the paper's 0.75: see the README's "bench grasp").
     #[schema(minimum = 1e-6, maximum = 1e6)]
     pub signal_std: Option<f64>,
-    /// Observation noise standard deviation σ_s, in [1e-4, 1e6] (default 0.1).
+    /// Observation noise standard deviation σ_s, in [1e-4, 1e6] (default 0.2 in sessions).
     #[schema(minimum = 1e-4, maximum = 1e6)]
     pub noise_std: Option<f64>,
     /// Kernel width per grasp parameter `[x, y, z, rx, ry, rz]`, m and rad (default: fitted to
-    /// the demonstrated grasps by marginal likelihood, or 15 % of each range without them).
+    /// the demonstrated grasps by marginal likelihood and refitted after every trial, or 15 %
+    /// of each range without them).
     #[schema(schema_with = super::openapi::grasp_kernel_widths_schema)]
     pub kernel_widths: Option<Vec<f64>>,
 }

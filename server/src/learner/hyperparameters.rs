@@ -22,7 +22,9 @@ pub struct WidthFit {
     /// vary in it (the grasps' tilts) drive the likelihood there, and the mode search then runs
     /// to that dimension's bounds at no predicted cost. In the grasp sessions of `bench grasp`
     /// a cap of the whole range left the learners exploring at the bounds of the tilts and the
-    /// turn (see the README's "bench grasp").
+    /// turn; with half the range, and the widths refitted after every trial, the last 10 trials
+    /// of 3 runs per object scored 0.52 / 0.69 / 0.74 (paddle, can, box) instead of 0.54 / 0.66
+    /// / 0.57, and refitted without the cap 0.27 / 0.33 / 0.36 (the README's "bench grasp").
     pub max_fraction: f64,
 }
 

@@ -15,9 +15,9 @@ use super::error::SessionError;
 use super::landscape::mean_std;
 use super::robot_factory::Backend;
 use super::sessions::Sessions;
+use super::spec::SESSION_SIGNAL_STD;
 use super::spec::{LearnerOptions, SessionSettings, SessionSpec};
 use super::trial_record::TrialRecord;
-use crate::learner::DEFAULT_SIGNAL_STD;
 pub use crate::scene::Oracle;
 use crate::store::Store;
 
@@ -738,7 +738,7 @@ pub fn draw_figure12<DB: DrawingBackend>(
             ));
         }
     }
-    let ucb = DEFAULT_SIGNAL_STD;
+    let ucb = SESSION_SIGNAL_STD;
     chart.draw_series(DashedLineSeries::new(
         [(0.5, ucb), (horizon + 0.5, ucb)],
         8,

@@ -10,7 +10,9 @@ use super::error::SessionError;
 use super::grasp_session::{GraspSession, SessionParts, SessionView, stored_runs};
 use super::prior::{prior_observations, scene_demonstrated_grasps};
 use super::robot_factory::{Backend, RobotFactory};
-use super::spec::{SessionId, SessionSettings, SessionSpec, trial_seed};
+use super::spec::{
+    SESSION_NOISE_STD, SESSION_SIGNAL_STD, SessionId, SessionSettings, SessionSpec, trial_seed,
+};
 use crate::lab::{CreateLearner, DemonstrationId, Demonstrations, LabError, LearnerId, Learners};
 use crate::motion::GraspSkill;
 use crate::scene::{Scene, SceneLibrary, SceneName};
@@ -259,8 +261,8 @@ impl Sessions {
                 .zip(space.hi())
                 .map(|(&lo, hi)| [lo, hi])
                 .collect(),
-            signal_std: options.signal_std,
-            noise_std: options.noise_std,
+            signal_std: Some(options.signal_std.unwrap_or(SESSION_SIGNAL_STD)),
+            noise_std: Some(options.noise_std.unwrap_or(SESSION_NOISE_STD)),
             kernel_widths: options.kernel_widths.clone(),
             fit_widths: options.kernel_widths.is_none() && !prior.is_empty(),
             initial: prior,

@@ -27,15 +27,30 @@ fn not_found_run(id: String) -> SessionError {
     SessionError::NotFound(format!("no run with id {id:?}"))
 }
 
+/// σ_a of a session's learner unless the session sets it. Section 2.6 calls σ_a the policy's
+/// learning rate and chose 0.75 for its robot; a session's learner meets the whole grasp space
+/// of a scene (bounds with room around the demonstrations) and 40–55 trials, in which 0.75
+/// never left the exploration: in `bench grasp` (3 runs per object, with σ_s below) the last
+/// 10 trials scored 0.58 / 0.87 / 0.88 (paddle, can, box) against 0.52 / 0.69 / 0.74 with
+/// 0.75 and σ_s = 0.1 (the README's "bench grasp").
+pub const SESSION_SIGNAL_STD: f64 = 0.5;
+/// σ_s of a session's learner unless the session sets it. A grasp at the edge of a good region
+/// lifts in some placements and not in others (rewards 0 or 0.8–1.0 for the same grasp), so a
+/// trial's reward scatters by far more than the 0.1 of the learner's default; with 0.1 the GP
+/// explained each such flip by a steep slope and predicted μ = 1.2–1.5 beside it, where the
+/// search then went.
+pub const SESSION_NOISE_STD: f64 = 0.2;
+
 /// Overrides of the session learner's GP; unset fields take the defaults below.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct LearnerOptions {
-    /// σ_a (default 0.75).
+    /// σ_a (default [`SESSION_SIGNAL_STD`], 0.5).
     pub signal_std: Option<f64>,
-    /// σ_s (default 0.1).
+    /// σ_s (default [`SESSION_NOISE_STD`], 0.2).
     pub noise_std: Option<f64>,
     /// Kernel widths, one per grasp parameter, in its units (default: fitted to the prior data
-    /// by marginal likelihood when there is any, else 15 % of each range).
+    /// by marginal likelihood when there is any, and refitted after every trial; else 15 % of
+    /// each range).
     pub kernel_widths: Option<Vec<f64>>,
 }
 
