@@ -59,6 +59,9 @@ pub struct DetractorParams {
     /// bottle in most trials; at 15–40 the arm tracks its plan within 2.7 mm, the rim grasp scores
     /// 0.46–0.78 in every seed without touching clutter, and the paddle's demonstrations touch
     /// clutter in 4 % of trials (2.7 % uncapped, 43 % at 20); at 80 the arm lags by 9–12 cm again.
+    /// (Measured before the simulator's four Gauss–Seidel sweeps and before the can's bottle was
+    /// moved to its place of today, `scenes/README.md` "Dense clutter"; the rim grasp's figures
+    /// are of that scene, and the cap was not re-derived since.)
     pub max_acceleration: f64,
 }
 
