@@ -67,24 +67,6 @@ struct Hosted {
 }
 
 impl Hosted {
-    /// Records a committed observation and returns the new view.
-    fn push_observation(
-        &mut self,
-        seq: i64,
-        x: &[f64],
-        reward: f64,
-        source: ObservationSource,
-    ) -> LearnerView {
-        self.observations.push(ObservationRecord {
-            seq,
-            x: x.to_vec(),
-            reward,
-            source,
-            created_at: now_rfc3339(),
-        });
-        self.view()
-    }
-
     fn view(&self) -> LearnerView {
         LearnerView {
             record: self.record.clone(),
@@ -240,33 +222,41 @@ impl Learners {
         let mut hosted = write(&h);
         // Validate on a throw-away check first so that a refused tell writes nothing.
         Learner::check_observation(hosted.learner.bounds(), x, reward)?;
-        let refit = hosted.record.fit_widths && refits_at(hosted.observations.len() + 1);
-        if refit {
-            // The refitted model is built first and committed with the observation, so that
-            // what is stored is what answers, and a failed commit changes nothing.
-            let mut next = hosted.learner.clone();
-            next.tell(x, reward)
-                .expect("the observation was validated above");
-            next.fit_widths(&WidthFit::default());
-            let seq = self.store.append_observation_with_params(
-                id.as_str(),
-                x,
-                reward,
-                source,
-                Some(next.params()),
-            )?;
-            hosted.record.params = next.params().clone();
-            hosted.learner = next;
-            return Ok(hosted.push_observation(seq, x, reward, source));
+        // A refitted model is built before the commit and stored with the observation, so that
+        // what is stored is what answers, and a failed commit changes nothing.
+        let refitted =
+            (hosted.record.fit_widths && refits_at(hosted.observations.len() + 1)).then(|| {
+                let mut next = hosted.learner.clone();
+                next.tell(x, reward)
+                    .expect("the observation was validated above");
+                next.fit_widths(&WidthFit::default());
+                next
+            });
+        let seq = self.store.append_observation_with_params(
+            id.as_str(),
+            x,
+            reward,
+            source,
+            refitted.as_ref().map(Learner::params),
+        )?;
+        match refitted {
+            Some(next) => {
+                hosted.record.params = next.params().clone();
+                hosted.learner = next;
+            }
+            None => hosted
+                .learner
+                .tell(x, reward)
+                .expect("the observation was validated above"),
         }
-        let seq = self
-            .store
-            .append_observation(id.as_str(), x, reward, source)?;
-        hosted
-            .learner
-            .tell(x, reward)
-            .expect("the observation was validated above");
-        Ok(hosted.push_observation(seq, x, reward, source))
+        hosted.observations.push(ObservationRecord {
+            seq,
+            x: x.to_vec(),
+            reward,
+            source,
+            created_at: now_rfc3339(),
+        });
+        Ok(hosted.view())
     }
 
     /// The posterior mean μ(x) and latent standard deviation σ(x) of a learner at `x`.

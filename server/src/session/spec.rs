@@ -31,8 +31,9 @@ fn not_found_run(id: String) -> SessionError {
 /// learning rate and chose 0.75 for its robot; a session's learner meets the whole grasp space
 /// of a scene (bounds with room around the demonstrations) and 40–55 trials, in which 0.75
 /// never left the exploration: in `bench grasp` (3 runs per object, with σ_s below) the last
-/// 10 trials scored 0.58 / 0.87 / 0.88 (paddle, can, box) against 0.52 / 0.69 / 0.74 with
-/// 0.75 and σ_s = 0.1 (the README's "bench grasp").
+/// 10 trials scored 0.58 / 0.87 / 0.88 (paddle, can, box), against 0.52 / 0.69 / 0.74 with
+/// σ_a 0.75 and σ_s 0.1 and the widths refitted alike, and 0.54 / 0.66 / 0.57 with the paper's
+/// settings throughout (the README's "bench grasp").
 pub const SESSION_SIGNAL_STD: f64 = 0.5;
 /// σ_s of a session's learner unless the session sets it. A grasp at the edge of a good region
 /// lifts in some placements and not in others (rewards 0 or 0.8–1.0 for the same grasp), so a
