@@ -34,8 +34,9 @@ pub struct CreateLearnerRequest {
     /// Prior observations, e.g. demonstrated grasps with their rewards.
     pub initial: Option<Vec<ObservationIn>>,
     /// Fit the kernel widths by maximum marginal likelihood (default false): to `initial` at
-    /// creation, then to all observations after every tell up to 128 of them and at 256 and
-    /// 512 (each fit is committed with the observation that triggered it).
+    /// creation, then to all observations after every tell up to 128 of them and once more at
+    /// 256 (each fit is committed with the observation that triggered it; a tell that refits
+    /// takes about 0.1 s at 100 observations and 1.4 s at 256).
     pub fit_widths: Option<bool>,
 }
 

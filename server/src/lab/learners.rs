@@ -77,16 +77,19 @@ impl Hosted {
 }
 
 /// A learner whose widths are fitted refits them after every tell while it holds at most this
-/// many observations (one fit costs O(N³) per likelihood evaluation, a few hundred of them:
-/// about 40 ms at N = 100), and then once more at each doubling up to [`LAST_REFIT`].
+/// many observations, then once more at [`LAST_REFIT`]. A fit costs O(N³) per likelihood
+/// evaluation, a few hundred of them, and holds the learner's lock (asks wait): one tell of a
+/// 6-D learner over HTTP took 2.9 / 19 / 123 / 217 ms with the refit at N = 16 / 50 / 100 / 128
+/// against 1.0–1.7 ms without (one run each, loopback, this 2-core machine idle), so a session's
+/// 40–100 observations cost a tenth of a second per trial.
 pub const REFIT_EVERY_TELL_UP_TO: usize = 128;
-/// The largest number of observations at which the widths are refitted (a few seconds of work);
-/// beyond it they stay as fitted there.
-pub const LAST_REFIT: usize = 512;
+/// The last refit (1.4 s in the same measurement; at 512 it took 8.4 s, too long to hold a
+/// learner's lock); beyond it the widths stay as fitted there.
+pub const LAST_REFIT: usize = 256;
 
 /// Whether a learner with fitted widths refits them when it reaches `n` observations.
 fn refits_at(n: usize) -> bool {
-    n >= 2 && (n <= REFIT_EVERY_TELL_UP_TO || (n <= LAST_REFIT && n.is_power_of_two()))
+    n >= 2 && (n <= REFIT_EVERY_TELL_UP_TO || n == LAST_REFIT)
 }
 
 /// The hosted learners. Reads of one learner run concurrently; a tell waits for asks in flight.
@@ -419,12 +422,9 @@ mod tests {
     #[test]
     fn refits_follow_the_schedule() {
         let at: Vec<usize> = (1..=1100).filter(|&n| refits_at(n)).collect();
-        assert_eq!(at.len(), 127 + 2);
+        assert_eq!(at.len(), 127 + 1);
         assert_eq!(&at[..2], &[2, 3]);
-        assert_eq!(
-            &at[at.len() - 3..],
-            &[REFIT_EVERY_TELL_UP_TO, 256, LAST_REFIT]
-        );
+        assert_eq!(&at[at.len() - 2..], &[REFIT_EVERY_TELL_UP_TO, LAST_REFIT]);
     }
 
     #[test]
