@@ -11,7 +11,7 @@ use grasplab::scene::SceneLibrary;
 use grasplab::session::grasp_benchmark::{
     BenchmarkParams, ObjectPlan, from_store, read_oracle, run, write_outputs,
 };
-use grasplab::session::{BackendFactory, Sessions};
+use grasplab::session::{BackendFactory, LearnerOptions, Sessions};
 use grasplab::store::Store;
 
 #[test]
@@ -24,7 +24,7 @@ fn one_short_run_writes_the_table_the_trials_and_figure_12() {
     let scenes = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../scenes");
     let sessions = Sessions::load(
         store.clone(),
-        learners,
+        learners.clone(),
         Arc::new(Demonstrations::load(store.clone()).unwrap()),
         Arc::new(SceneLibrary::new(scenes, Some(&data))),
         Arc::new(BackendFactory::default()),
@@ -35,6 +35,12 @@ fn one_short_run_writes_the_table_the_trials_and_figure_12() {
         objects: vec![plan.clone()],
         threads: 2,
         seed: 5,
+        // Not the sessions' defaults (0.5, 0.2): the run, its read-back and the report say so.
+        learner: LearnerOptions {
+            signal_std: Some(0.6),
+            noise_std: Some(0.25),
+            kernel_widths: None,
+        },
     };
     let seen = AtomicUsize::new(0);
     let mut result = run(&sessions, &params, &|p, _| {
@@ -52,11 +58,21 @@ fn one_short_run_writes_the_table_the_trials_and_figure_12() {
         "a clutter scene reverse-checks every trial"
     );
     assert_eq!(sessions.len(), 1, "the run is an ordinary hosted session");
+    assert_eq!((runs[0].signal_std, runs[0].noise_std), (0.6, 0.25));
+    let session = &sessions.list()[0];
+    let learner = learners.view(&session.learner).unwrap().record.params;
+    assert_eq!((learner.signal_std, learner.noise_std), (0.6, 0.25));
     let rebuilt = from_store(&store, &params).unwrap();
     assert!(rebuilt.rebuilt);
+    let back = &rebuilt.objects[0].runs[0];
     assert_eq!(
-        rebuilt.objects[0].runs[0].trials, runs[0].trials,
+        back.trials, runs[0].trials,
         "--report-only reads back the committed trials"
+    );
+    assert_eq!(
+        (back.signal_std, back.noise_std),
+        (0.6, 0.25),
+        "and the settings of their learner"
     );
 
     let oracles = dir.path().join("landscapes");
@@ -80,6 +96,7 @@ fn one_short_run_writes_the_table_the_trials_and_figure_12() {
         "| mean |",
         "0.500",
         "wooden-box/reevaluated.csv",
+        "learner σ_a 0.6, σ_s 0.25",
     ] {
         assert!(md.contains(text), "no {text:?} in\n{md}");
     }
@@ -96,6 +113,10 @@ fn one_short_run_writes_the_table_the_trials_and_figure_12() {
     );
     let svg = std::fs::read_to_string(out.join("figure12.svg")).unwrap();
     assert!(svg.contains("Trial") && svg.contains("wooden-box-clutter"));
+    assert!(
+        svg.contains("σ_a = 0.6"),
+        "the far-merit line at the runs' σ_a"
+    );
     let png = std::fs::read(out.join("figure12.png")).unwrap();
     assert!(
         png.starts_with(b"\x89PNG") && png.len() > 10_000,

@@ -7,6 +7,7 @@ use std::path::PathBuf;
 use anyhow::{Context, bail};
 use indicatif::{ProgressBar, ProgressStyle};
 
+use grasplab::session::LearnerOptions;
 use grasplab::session::grasp_benchmark::{
     self, BenchmarkParams, BenchmarkResult, ObjectPlan, read_oracle, write_outputs,
 };
@@ -60,6 +61,12 @@ pub struct GraspBenchArgs {
     /// Directory of the shipped scenes (default: the repository's scenes/).
     #[arg(long)]
     pub scenes_dir: Option<PathBuf>,
+    /// σ_a of every session's learner (default: the sessions', 0.5).
+    #[arg(long)]
+    pub signal_std: Option<f64>,
+    /// σ_s of every session's learner (default: the sessions', 0.2).
+    #[arg(long)]
+    pub noise_std: Option<f64>,
 }
 
 /// Runs the benchmark, writes its files and returns the tables and the written paths.
@@ -72,6 +79,11 @@ pub fn run(args: &GraspBenchArgs) -> anyhow::Result<String> {
             .collect(),
         threads: args.threads,
         seed: args.seed,
+        learner: LearnerOptions {
+            signal_std: args.signal_std,
+            noise_std: args.noise_std,
+            kernel_widths: None,
+        },
     };
     let oracle_dir = args
         .oracle_dir

@@ -15,7 +15,9 @@ use super::error::SessionError;
 use super::landscape::mean_std;
 use super::robot_factory::Backend;
 use super::sessions::Sessions;
-use super::spec::{LearnerOptions, SESSION_SIGNAL_STD, SessionSettings, SessionSpec};
+use super::spec::{
+    LearnerOptions, SESSION_NOISE_STD, SESSION_SIGNAL_STD, SessionSettings, SessionSpec,
+};
 use super::trial_record::TrialRecord;
 pub use crate::scene::Oracle;
 use crate::store::Store;
@@ -82,6 +84,8 @@ pub struct BenchmarkParams {
     pub threads: usize,
     /// Seed of every object's first run; run k (from 0) uses `seed + k` (default 1).
     pub seed: u64,
+    /// The sessions' learner overrides (default: none, the sessions' defaults).
+    pub learner: LearnerOptions,
 }
 
 /// Why the benchmark failed.
@@ -132,6 +136,10 @@ pub struct RunResult {
     pub trials: Vec<TrialRecord>,
     /// Wall-clock time of the session from creation to its last trial, s.
     pub wall: f64,
+    /// The σ_a its learner used: the merit of a point far from all data.
+    pub signal_std: f64,
+    /// The σ_s its learner used.
+    pub noise_std: f64,
 }
 
 /// The table's figures of one run.
@@ -330,7 +338,7 @@ pub fn run(
                     };
                     let plan = &params.objects[o];
                     let seed = params.seed + u64::from(k);
-                    match run_session(sessions, plan, seed, &failed, on_trial) {
+                    match run_session(sessions, plan, &params.learner, seed, &failed, on_trial) {
                         Ok(Some(result)) => lock(&done).push((o, result)),
                         Ok(None) => break,
                         Err(source) => {
@@ -380,6 +388,7 @@ pub fn run(
 fn run_session(
     sessions: &Sessions,
     plan: &ObjectPlan,
+    learner: &LearnerOptions,
     seed: u64,
     failed: &AtomicBool,
     on_trial: &(dyn Fn(&ObjectPlan, &TrialRecord) + Sync),
@@ -390,7 +399,7 @@ fn run_session(
         backend: Backend::Sim,
         seed,
         settings: SessionSettings {
-            learner: LearnerOptions::default(),
+            learner: learner.clone(),
             use_demonstrations: true,
             demonstration: None,
             driver: None,
@@ -411,6 +420,8 @@ fn run_session(
         session: session.id().to_string(),
         trials,
         wall: started.elapsed().as_secs_f64(),
+        signal_std: learner.signal_std.unwrap_or(SESSION_SIGNAL_STD),
+        noise_std: learner.noise_std.unwrap_or(SESSION_NOISE_STD),
     }))
 }
 
@@ -450,11 +461,15 @@ pub fn from_store(
                 .collect::<Result<Vec<_>, _>>()?;
             let run_wall: f64 = trials.iter().map(|t| t.timings.total).sum();
             wall += run_wall;
+            let settings: SessionSettings = serde_json::from_str(&record.settings)
+                .map_err(|e| stored(format!("session {} settings: {e}", record.id)))?;
             runs.push(RunResult {
                 seed,
                 session: record.id.clone(),
                 trials,
                 wall: run_wall,
+                signal_std: settings.learner.signal_std.unwrap_or(SESSION_SIGNAL_STD),
+                noise_std: settings.learner.noise_std.unwrap_or(SESSION_NOISE_STD),
             });
         }
         objects.push(ObjectResult {
@@ -490,6 +505,22 @@ fn percent(v: Option<f64>) -> String {
 }
 
 impl BenchmarkResult {
+    /// The runs' learner settings, `σ_a 0.5, σ_s 0.2` (each distinct pair once).
+    fn learner_settings(&self) -> String {
+        let mut pairs: Vec<(f64, f64)> = self
+            .objects
+            .iter()
+            .flat_map(|o| o.runs.iter().map(|r| (r.signal_std, r.noise_std)))
+            .collect();
+        pairs.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.total_cmp(&b.1)));
+        pairs.dedup();
+        pairs
+            .iter()
+            .map(|(a, s)| format!("σ_a {a}, σ_s {s}"))
+            .collect::<Vec<_>>()
+            .join(" / ")
+    }
+
     /// The tables as Markdown: per object one row per run and one of means over the runs.
     pub fn markdown(&self) -> String {
         let mut s = String::new();
@@ -497,7 +528,7 @@ impl BenchmarkResult {
         let _ = writeln!(
             s,
             "# bench grasp (Section 4.2, Figure 12)\n\n{}, seeds from {}, the scenes' \
-             demonstrated grasps as prior data; {}.\n\n\
+             demonstrated grasps as prior data, learner {}; {}.\n\n\
              first/last {WINDOW}: mean reward of the run's first and last {WINDOW} trials. \
              converged from: the trial of convergence, the first from which every later \
              selection met the paper's criterion (μ of the selected grasp above the merit μ + σ \
@@ -512,6 +543,7 @@ impl BenchmarkResult {
                 format!("{} session(s) at a time", p.threads)
             },
             p.seed,
+            self.learner_settings(),
             if self.rebuilt {
                 format!("their trials took {:.0} s", self.wall)
             } else {
@@ -737,19 +769,28 @@ pub fn draw_figure12<DB: DrawingBackend>(
             ));
         }
     }
-    let ucb = SESSION_SIGNAL_STD;
-    chart.draw_series(DashedLineSeries::new(
-        [(0.5, ucb), (horizon + 0.5, ucb)],
-        8,
-        6,
-        BLACK.stroke_width(2),
-    ))?;
-    entries.push((
-        format!("merit far from all data (σ_a = {ucb})"),
-        BLACK,
-        2,
-        Some((8, 6)),
-    ));
+    // One line per σ_a the runs used (one unless sessions of other settings were rebuilt).
+    let mut far: Vec<f64> = result
+        .objects
+        .iter()
+        .flat_map(|o| o.runs.iter().map(|r| r.signal_std))
+        .collect();
+    far.sort_by(f64::total_cmp);
+    far.dedup();
+    for ucb in far {
+        chart.draw_series(DashedLineSeries::new(
+            [(0.5, ucb), (horizon + 0.5, ucb)],
+            8,
+            6,
+            BLACK.stroke_width(2),
+        ))?;
+        entries.push((
+            format!("merit far from all data (σ_a = {ucb})"),
+            BLACK,
+            2,
+            Some((8, 6)),
+        ));
+    }
     // An empty chart whose series draw nothing but their key entries.
     let mut key_chart = ChartBuilder::on(&key)
         .margin(8)
@@ -885,6 +926,8 @@ mod tests {
                 })
                 .collect(),
             wall: 1.0,
+            signal_std: SESSION_SIGNAL_STD,
+            noise_std: SESSION_NOISE_STD,
         }
     }
 
