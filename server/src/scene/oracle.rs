@@ -26,7 +26,8 @@ pub struct OracleError {
 
 /// The landscape directories an oracle for `scene` is looked up in, best first: the scene's
 /// own, then, for `<object>-clutter`, the plain object's. The grasps are in the object frame, so
-/// the plain scene's best grasp is the object's; clutter can only lower it.
+/// the plain scene's best grasp is also one in its clutter scene; the clutter changes the
+/// reactive reach, which the scene's own landscape measures (`server/docs/landscapes/`).
 pub fn oracle_candidates(scene: &str) -> Vec<&str> {
     let mut names = vec![scene];
     names.extend(scene.strip_suffix("-clutter"));

@@ -195,7 +195,7 @@ impl RunResult {
 
 /// Reads the oracle of `plan` from `dir`: `<dir>/<scene>/reevaluated.csv` if that exists, else
 /// the plain scene's `<dir>/<object>/reevaluated.csv` (the grasps are in the object frame, so
-/// the plain scene's best is the object's; clutter can only lower it), else none.
+/// the plain scene's best grasp is one in the clutter scene too), else none.
 ///
 /// # Errors
 /// If a file exists but has no `mean` column or an unparsable mean.
