@@ -27,7 +27,8 @@
 //! the merit σ_a = 0.75 of unexplored grasps (Section 2.6 sets σ_a = 0.75 "with the rewards in
 //! the grasping task set to be within the range 0 to 1", and Figure 12's curves climb above that
 //! line), and without the allowance the watering can's most stable grasps earned 0.77 on
-//! average, level with σ_a, so its sessions kept exploring to the end. The allowance is
+//! average, level with σ_a, so its sessions kept exploring to the end. (Sessions now run with
+//! σ_a = 0.5 unless they set it, which firm grasps beat by more.) The allowance is
 //! monotone in m: it reorders no two grasps (`server/docs/landscapes/` measures both).
 
 use serde::{Deserialize, Serialize};
