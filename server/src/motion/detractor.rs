@@ -5,7 +5,8 @@
 //! The term enters each DMP as `−τ⁻² u_a` (see [`dmp`](super::dmp)); this module returns
 //! `−u_a = v(x) Σ r_i c_i / Σ r_i`. For the hand it is a vector pointing away from the edges; for
 //! a finger it is a scalar in the opening direction (the planner subtracts it from the proximal
-//! angle).
+//! angle), each edge's term signed by its gain: the target's edges open the finger, the
+//! clutter's close it.
 //!
 //! [`reaching_field`] and [`finger_field`] are the reference sums, written as the paper writes
 //! them; the planner evaluates the same fields with
@@ -41,6 +42,24 @@ pub struct DetractorParams {
     /// none, with the demonstrations' mean reward 0.04, 0.18 and 0.13; raising the palm's
     /// `reach_scale` instead also avoided it but pushed the hand off the target (mean 0.03–0.06).
     pub clutter_closing: f64,
+    /// Gain of the target's opening field while the hand reaches, with the reach's strength, 1
+    /// (default `16`): the fingers' field then is `v_r (16 · target − 8 · clutter) + v_f · target`
+    /// (each edge's term in one blend, see [`finger_field`]).
+    ///
+    /// The paper turns the fingers' field on for the last 30 % of the motion only, when its
+    /// robot's fingers neared the object. The shipped reach covers most of its path in the first
+    /// half: a thumb closed by the clutter field while it passed a wine bottle was still closed
+    /// when the hand came down beside the paddle's handle at 45 % of the reach, pressed it with up
+    /// to 577 N and knocked it off the table, and the late opening field could not open it in
+    /// time. Measured by re-running the 165, 80 and 80 grasps of the three clutter scenes'
+    /// learning runs (`grasplab bench grasp`, each trial again with `grasplab grasp --scene S
+    /// --grasp=... --seed S·10000+n --json`): the paddle's mean reward 0.524 at 0, 0.540 at 4,
+    /// 0.615 at 8, 0.659 at 16 and 0.641 at 32, with a press of more than 20 N on the target
+    /// before the close in 15.8, 12.1, 11.5, 9.7 and 6.7 % of them; at 16 the can 0.818 → 0.793
+    /// and the box 0.834 → 0.871 (presses 30 → 29 % and 47 → 31 %), clutter contacts unchanged.
+    /// Summing the target's and the clutter's fields apart instead of in one blend, the fingers
+    /// opened into the clutter: contacts 22 → 26 % on the paddle's grasps at 16.
+    pub reach_opening: f64,
     /// Gain of the reaching field of clutter evaluated at each fingertip, 1 (default `8`, see
     /// `clutter_closing`).
     pub tip_gain: f64,
@@ -75,6 +94,7 @@ impl Default for DetractorParams {
             finger_scale: 200.0,
             finger_edge_length: 0.02,
             clutter_closing: 8.0,
+            reach_opening: 16.0,
             tip_gain: 8.0,
             tip_width: 0.05,
             max_acceleration: 40.0,
@@ -98,14 +118,15 @@ impl DetractorParams {
             "finger_scale" => &mut self.finger_scale,
             "finger_edge_length" => &mut self.finger_edge_length,
             "clutter_closing" => &mut self.clutter_closing,
+            "reach_opening" => &mut self.reach_opening,
             "tip_gain" => &mut self.tip_gain,
             "tip_width" => &mut self.tip_width,
             "max_acceleration" => &mut self.max_acceleration,
             _ => {
                 return Err(format!(
                     "unknown detractor parameter {name:?} (reach_weight_scale, reach_scale, \
-                     reach_width, finger_scale, finger_edge_length, clutter_closing, tip_gain, \
-                     tip_width, max_acceleration)"
+                     reach_width, finger_scale, finger_edge_length, clutter_closing, \
+                     reach_opening, tip_gain, tip_width, max_acceleration)"
                 ));
             }
         };
@@ -224,16 +245,23 @@ pub fn reaching_field(
     num / den
 }
 
-/// `Σ r_i c_fi / Σ r_i` for a finger tip at `tip` (world frame) whose finger frame has rotation
-/// `world_from_finger`, without the strength: `c_fi = ρ(1 + exp(d_i/σ_c²))⁻² exp(d_i/σ_c²)`, the
-/// slope of the logistic sigmoid about each edge; positive values open the finger.
+/// `Σ r_i g_i c_fi / Σ r_i` for a finger tip at `tip` (world frame) whose finger frame has
+/// rotation `world_from_finger`, without the strength: `c_fi = ρ(1 + exp(d_i/σ_c²))⁻² exp(d_i/σ_c²)`,
+/// the slope of the logistic sigmoid about each edge, and `g_i = gains[i]` the signed gain of the
+/// i-th edge (positive opens the finger, negative closes it; 1 for every edge is the paper's sum).
+/// One blend over every edge, so the edges nearest the tip decide whether it opens or closes.
+///
+/// # Panics
+/// If `gains` and `ecvds_in_world` differ in length.
 pub fn finger_field(
     tip: &Point3<f64>,
     world_from_finger: &Matrix3<f64>,
     ecvds_in_world: &[Ecvd],
+    gains: &[f64],
     params: &DetractorParams,
     scratch: &mut Scratch,
 ) -> f64 {
+    assert_eq!(gains.len(), ecvds_in_world.len(), "one gain per edge");
     if ecvds_in_world.is_empty() {
         return 0.0;
     }
@@ -250,7 +278,7 @@ pub fn finger_field(
         lw.push(l);
     }
     let (mut num, mut den) = (0.0, 0.0);
-    for (e, l) in ecvds_in_world.iter().zip(lw.iter()) {
+    for ((e, l), g) in ecvds_in_world.iter().zip(lw.iter()).zip(gains) {
         if *l < max - LOG_WEIGHT_CUTOFF {
             continue;
         }
@@ -259,7 +287,7 @@ pub fn finger_field(
         // ρ eᵈ/(1 + eᵈ)² written with e⁻ᵈ so that it cannot overflow for distant edges.
         let en = (-d).exp();
         let c = params.finger_scale * en / ((1.0 + en) * (1.0 + en));
-        num += c * r;
+        num += g * c * r;
         den += r;
     }
     num / den
@@ -303,10 +331,43 @@ mod tests {
         let params = DetractorParams::default();
         let mut s = Scratch::default();
         let r = Matrix3::identity();
-        let on = finger_field(&Point3::origin(), &r, &edge, &params, &mut s);
-        let off = finger_field(&Point3::new(0.1, 0.0, 0.0), &r, &edge, &params, &mut s);
+        let on = finger_field(&Point3::origin(), &r, &edge, &[1.0], &params, &mut s);
+        let off = finger_field(
+            &Point3::new(0.1, 0.0, 0.0),
+            &r,
+            &edge,
+            &[1.0],
+            &params,
+            &mut s,
+        );
         assert!((on - params.finger_scale / 4.0).abs() < 1e-9);
         assert!(off > 0.0 && off < 0.1 * on);
+    }
+
+    #[test]
+    fn finger_field_follows_the_nearer_edge_where_gains_differ_in_sign() {
+        // An opening edge at x = 0 and a closing one at x = 0.06, both along z.
+        let edges = [
+            Ecvd::new(Point3::origin(), Vector3::z()).unwrap(),
+            Ecvd::new(Point3::new(0.06, 0.0, 0.0), Vector3::z()).unwrap(),
+        ];
+        let gains = [1.0, -8.0];
+        let params = DetractorParams::default();
+        let mut s = Scratch::default();
+        let r = Matrix3::identity();
+        let at = |x: f64, s: &mut Scratch| {
+            finger_field(&Point3::new(x, 0.0, 0.0), &r, &edges, &gains, &params, s)
+        };
+        assert!(
+            at(0.005, &mut s) > 0.0,
+            "beside the opening edge the finger opens"
+        );
+        assert!(at(0.055, &mut s) < 0.0, "beside the closing edge it closes");
+        // Two separate blends, one per sign, would close it beside the opening edge.
+        let tip = Point3::new(0.005, 0.0, 0.0);
+        let apart = finger_field(&tip, &r, &edges[..1], &gains[..1], &params, &mut s)
+            + finger_field(&tip, &r, &edges[1..], &gains[1..], &params, &mut s);
+        assert!(apart < 0.0, "{apart}");
     }
 
     #[test]

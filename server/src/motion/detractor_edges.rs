@@ -23,6 +23,25 @@ pub enum EdgeGroup {
     Clutter,
 }
 
+/// The signed gains of the fingers' field per edge group: positive opens, negative closes.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FingerGains {
+    /// Gain of each target (and table) edge's term.
+    pub target: f64,
+    /// Gain of each clutter edge's term.
+    pub clutter: f64,
+}
+
+impl FingerGains {
+    /// One gain per edge of `edges.ecvds(EdgeGroup::Every)`, in its order: the reference sum's
+    /// `gains`.
+    pub fn per_edge(&self, edges: &DetractorEdges) -> Vec<f64> {
+        let mut gains = vec![self.target; edges.targets];
+        gains.resize(edges.ecvds.len(), self.clutter);
+        gains
+    }
+}
+
 /// Edges per lane group: the sums run over four edges at a time, each in its own partial sum, so
 /// that the terms of one group are independent work the compiler can put side by side.
 const LANES: usize = 4;
@@ -179,24 +198,22 @@ impl DetractorEdges {
         Vector3::new(x, y, z) / den
     }
 
-    /// [`detractor::finger_field`](super::detractor::finger_field) over `group` for a tip at
-    /// `tip` (world frame) of a finger whose frame has rotation `world_from_finger`:
-    /// `Σ r_i c_fi / Σ r_i`, without the strength; positive values open the finger.
+    /// [`detractor::finger_field`](super::detractor::finger_field) over every edge for a tip at
+    /// `tip` (world frame) of a finger whose frame has rotation `world_from_finger`, each target
+    /// edge's term with gain `gains.target` and each clutter edge's with `gains.clutter`:
+    /// `Σ r_i g_i c_fi / Σ r_i`, without the strength; positive values open the finger.
     pub fn finger_field(
         &mut self,
-        group: EdgeGroup,
+        gains: FingerGains,
         tip: &Point3<f64>,
         world_from_finger: &Matrix3<f64>,
         params: &DetractorParams,
     ) -> f64 {
-        if self.is_empty(group) {
+        if self.ecvds.is_empty() {
             return 0.0;
         }
-        let lanes = match group {
-            EdgeGroup::Every => &self.lanes[..],
-            EdgeGroup::Target => &self.lanes[..self.target_lanes],
-            EdgeGroup::Clutter => &self.lanes[self.target_lanes..],
-        };
+        let lanes = &self.lanes[..];
+        let target_lanes = self.target_lanes;
         // r_i = exp(−(v_i − p)ᵀ H (v_i − p)) with H diagonal in the finger frame: H_world = R H Rᵀ.
         let h = Matrix3::from_diagonal(&Vector3::from(params.finger_weight_scales));
         let m = world_from_finger * h * world_from_finger.transpose();
@@ -225,12 +242,17 @@ impl DetractorEdges {
         let max = largest(&top);
         let floor = max - LOG_WEIGHT_CUTOFF;
         let inv_length = 1.0 / params.finger_edge_length;
-        // Per lane: Σ r c, Σ r.
+        // Per lane: Σ r g c, Σ r.
         let mut sums = [[0.0; LANES]; 2];
-        for (e, l) in lanes.iter().zip(log_weights.iter()) {
+        for (k, (e, l)) in lanes.iter().zip(log_weights.iter()).enumerate() {
             if past_cut_off(l, floor) {
                 continue;
             }
+            let gain = if k < target_lanes {
+                gains.target
+            } else {
+                gains.clutter
+            };
             #[allow(clippy::needless_range_loop)]
             for j in 0..LANES {
                 let r = exp_nonpositive(l[j] - max);
@@ -245,7 +267,7 @@ impl DetractorEdges {
                 // ρ eᵈ/(1 + eᵈ)² written with e⁻ᵈ so that it cannot overflow for distant edges.
                 let en = exp_nonpositive(-d);
                 let c = params.finger_scale * en / ((1.0 + en) * (1.0 + en));
-                sums[0][j] += c * r;
+                sums[0][j] += gain * c * r;
                 sums[1][j] += r;
             }
         }
@@ -351,13 +373,22 @@ mod tests {
                     (fast - exact).norm() <= 1e-12 * reach_peak,
                     "{group:?} at {q:?}: {fast:?} vs {exact:?}"
                 );
-                let r = *turn.matrix();
+            }
+            let r = *turn.matrix();
+            for gains in [(1.0, 0.0), (0.0, -1.0), (16.5, -8.0)] {
+                let gains = FingerGains {
+                    target: gains.0,
+                    clutter: gains.1,
+                };
+                let every = edges.ecvds(EdgeGroup::Every).to_vec();
+                let per_edge = gains.per_edge(&edges);
                 let exact =
-                    detractor::finger_field(&q, &r, edges.ecvds(group), &params, &mut scratch);
-                let fast = edges.finger_field(group, &q, &r, &params);
+                    detractor::finger_field(&q, &r, &every, &per_edge, &params, &mut scratch);
+                let fast = edges.finger_field(gains, &q, &r, &params);
+                let peak = finger_peak * gains.target.abs().max(gains.clutter.abs());
                 assert!(
-                    (fast - exact).abs() <= 1e-12 * finger_peak,
-                    "{group:?} at {q:?}: {fast} vs {exact}"
+                    (fast - exact).abs() <= 1e-12 * peak,
+                    "{gains:?} at {q:?}: {fast} vs {exact}"
                 );
             }
         }

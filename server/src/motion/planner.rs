@@ -8,7 +8,7 @@ use super::amplitude::AmplitudeRule;
 use super::basis::GaussianBasis;
 use super::canonical::CanonicalSystem;
 use super::detractor::{self, DetractorParams, Strength};
-use super::detractor_edges::{DetractorEdges, EdgeGroup};
+use super::detractor_edges::{DetractorEdges, EdgeGroup, FingerGains};
 use super::dmp::{Dmp, DmpState};
 use super::error::MotionError;
 use super::hand::HandKinematics;
@@ -152,10 +152,11 @@ trait FieldSums {
         q: &Point3<f64>,
         params: &DetractorParams,
     ) -> Vector3<f64>;
-    /// `Σ r_i c_fi / Σ r_i` over `group` at a fingertip, world frame.
+    /// `Σ r_i g_i c_fi / Σ r_i` over every edge at a fingertip, world frame, each edge's gain
+    /// `g_i` by its group.
     fn finger(
         &mut self,
-        group: EdgeGroup,
+        gains: FingerGains,
         tip: &Point3<f64>,
         world_from_finger: &Matrix3<f64>,
         params: &DetractorParams,
@@ -176,12 +177,12 @@ impl FieldSums for DetractorEdges {
     }
     fn finger(
         &mut self,
-        group: EdgeGroup,
+        gains: FingerGains,
         tip: &Point3<f64>,
         world_from_finger: &Matrix3<f64>,
         params: &DetractorParams,
     ) -> f64 {
-        self.finger_field(group, tip, world_from_finger, params)
+        self.finger_field(gains, tip, world_from_finger, params)
     }
 }
 
@@ -417,10 +418,6 @@ impl<'a> Reactive<'a> {
         }
     }
 
-    /// The pushes at hand pose `pose` with fingers `fingers` and phase `x` (activations `psi`):
-    /// each finger's into `finger_push`, strength included (positive closes), and the hand's,
-    /// world frame, without its strength v_r, with v_r; None while the hand's field is off.
-    #[allow(clippy::too_many_arguments)]
     /// `push` (a DMP's external term, acceleration · τ²) scaled down to the detractor's largest
     /// acceleration, direction kept.
     fn capped(&self, push: Vector3<f64>, tau: f64) -> Vector3<f64> {
@@ -433,6 +430,10 @@ impl<'a> Reactive<'a> {
         }
     }
 
+    /// The pushes at hand pose `pose` with fingers `fingers` and phase `x` (activations `psi`):
+    /// each finger's into `finger_push`, strength included (positive closes), and the hand's,
+    /// world frame, without its strength v_r, with v_r; None while the hand's field is off.
+    #[allow(clippy::too_many_arguments)]
     fn pushes(
         &mut self,
         fields: &mut impl FieldSums,
@@ -447,11 +448,29 @@ impl<'a> Reactive<'a> {
         let v_f = self.finger_strength.at_from(psi, x);
         let reaching = v_r > detractor::MIN_STRENGTH;
         let near_clutter = reaching && self.has_clutter;
-        let opening = v_f > detractor::MIN_STRENGTH && self.has_target;
+        // The fingers' field, one blend over every edge (Sec. 3.3): the target's edges open the
+        // fingers with the fingers' strength and, while the hand reaches, with the reach's
+        // (`reach_opening`); near clutter the fingers close instead ("a similar potential
+        // function can be employed to force the hand closed"), with the reach's strength, as the
+        // clutter is passed during the reach. The edges nearest a tip decide which it does.
+        let gains = FingerGains {
+            target: if self.has_target {
+                v_f + self.params.reach_opening * v_r
+            } else {
+                0.0
+            },
+            clutter: if near_clutter {
+                -self.params.clutter_closing * v_r
+            } else {
+                0.0
+            },
+        };
+        let fingers_on =
+            gains.target > detractor::MIN_STRENGTH || -gains.clutter > detractor::MIN_STRENGTH;
         // The fingertips once per step: the hand's push at the tips and the fingers' own fields
         // read the same tips.
         self.tips.clear();
-        if near_clutter || opening {
+        if near_clutter || fingers_on {
             for (s, hand_from_finger) in fingers.iter().zip(self.hand_from_finger) {
                 let world_from_finger = pose * hand_from_finger;
                 self.tips.push((
@@ -477,23 +496,11 @@ impl<'a> Reactive<'a> {
             }
         }
         finger_push.fill(0.0);
-        for ((tip, r), out) in self.tips.iter().zip(finger_push.iter_mut()) {
-            // The detractor opens the fingers (it lowers the proximal angle).
-            let open = if opening {
-                v_f * fields.finger(EdgeGroup::Target, tip, r, &self.params)
-            } else {
-                0.0
-            };
-            // Near clutter the fingers close instead ("a similar potential function can be
-            // employed to force the hand closed", Sec. 3.3), while the hand passes the clutter:
-            // with the reach's strength, not the fingers' late one.
-            let close = if near_clutter {
-                v_r * self.params.clutter_closing
-                    * fields.finger(EdgeGroup::Clutter, tip, r, &self.params)
-            } else {
-                0.0
-            };
-            *out = close - open;
+        if fingers_on {
+            for ((tip, r), out) in self.tips.iter().zip(finger_push.iter_mut()) {
+                // The field opens the fingers where positive (it lowers the proximal angle).
+                *out = -fields.finger(gains, tip, r, &self.params);
+            }
         }
         reaching.then_some((push, v_r))
     }
@@ -945,13 +952,21 @@ mod tests {
         }
         fn finger(
             &mut self,
-            group: EdgeGroup,
+            gains: FingerGains,
             tip: &Point3<f64>,
             world_from_finger: &Matrix3<f64>,
             params: &DetractorParams,
         ) -> f64 {
-            let edges = self.edges.ecvds(group);
-            detractor::finger_field(tip, world_from_finger, edges, params, &mut self.scratch)
+            let per_edge = gains.per_edge(&self.edges);
+            let edges = self.edges.ecvds(EdgeGroup::Every);
+            detractor::finger_field(
+                tip,
+                world_from_finger,
+                edges,
+                &per_edge,
+                params,
+                &mut self.scratch,
+            )
         }
     }
 
