@@ -17,7 +17,9 @@ use rand_distr::{Distribution, Normal};
 use serde::Deserialize;
 
 use super::landscape::mean_std;
-use super::trial_batch::{ClutterRates, TrialJob, TrialSummary, ratio};
+use super::trial_batch::{
+    ClutterRates, PRESS_THRESHOLD, PressFigures, TrialJob, TrialSummary, ratio,
+};
 use crate::scene::GraspSpace;
 
 /// Why a sites file cannot be used.
@@ -257,12 +259,13 @@ pub fn demonstrations_csv(
     s
 }
 
-/// The report in Markdown: one row per demonstration, then the figures and, among clutter, the
-/// contact rates of every trial.
+/// The report in Markdown: one row per demonstration, then the figures, the presses on the target
+/// before the close and, among clutter, the contact rates of every trial.
 pub fn markdown(
     scene: &str,
     sites: Option<&ObjectSites>,
     demos: &[MeasuredDemonstration],
+    presses: PressFigures,
     clutter: Option<ClutterRates>,
 ) -> String {
     let f = DemonstrationFigures::of(demos);
@@ -297,6 +300,14 @@ pub fn markdown(
         f.moving,
         f.count,
         100.0 * ratio(f.moving, f.count)
+    );
+    let _ = writeln!(
+        s,
+        "| pressed the target before the close (> {PRESS_THRESHOLD} N) | {} of {} trials ({:.1} %) |\n| hardest press on the target before the close | {:.0} N |",
+        presses.pressed,
+        presses.reached,
+        100.0 * presses.rate(),
+        presses.hardest
     );
     if let Some(c) = clutter {
         let _ = writeln!(
@@ -442,9 +453,20 @@ mod tests {
         assert_eq!(back.len(), 2);
         assert_eq!(back[0].params, grasps[0]);
         assert!((back[0].reward - 0.3).abs() < 1e-9);
-        let md = markdown("wooden-box", None, &measured, None);
+        let presses = PressFigures {
+            reached: 4,
+            pressed: 1,
+            hardest: 57.0,
+        };
+        let md = markdown("wooden-box", None, &measured, presses, None);
         assert!(
             md.contains("| lift in at least one seed | 1 of 2 (50 %) |"),
+            "{md}"
+        );
+        assert!(
+            md.contains(
+                "| pressed the target before the close (> 20 N) | 1 of 4 trials (25.0 %) |"
+            ),
             "{md}"
         );
     }

@@ -17,7 +17,7 @@ use super::landscape::{
 use super::landscape_figures::{dimension, write_pngs};
 use super::single_trial::load_scene;
 use super::trial_batch::{
-    BatchResources, BatchSetup, ClutterRates, TrialJob, TrialSummary, run_batch,
+    BatchResources, BatchSetup, ClutterRates, PressFigures, TrialJob, TrialSummary, run_batch,
 };
 use crate::scene::{Scene, parse_demonstrated_grasps};
 
@@ -292,7 +292,8 @@ pub fn demonstrated_grasps(args: &DemonstratedGraspsArgs) -> anyhow::Result<Stri
         .next()
         .is_some()
         .then(|| ClutterRates::of(&trials));
-    let mut report = demos::markdown(&args.scene, sites.as_ref(), &measured, clutter);
+    let presses = PressFigures::of(&trials);
+    let mut report = demos::markdown(&args.scene, sites.as_ref(), &measured, presses, clutter);
     if let Some(out) = &args.out {
         let mut command = format!(
             "grasplab demonstrations grasps --scene {} --seeds {}",

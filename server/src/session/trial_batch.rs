@@ -42,6 +42,9 @@ pub struct TrialSummary {
     pub aborted: bool,
     /// Whether the robot touched clutter during the reactive reach.
     pub clutter_contact: bool,
+    /// Hardest press of the robot on the target during the reach, before the close, N
+    /// (`ReachTouch::peak_force` of [`crate::robot::trial`]).
+    pub target_press: f64,
     /// Whether the unreactive approach would have hit clutter (`None` when not checked).
     pub reverse_hit: Option<bool>,
     /// Simulated trial time, s.
@@ -87,6 +90,7 @@ impl TrialSummary {
             object_moved,
             aborted: outcome.abort.is_some(),
             clutter_contact: !outcome.clutter_contacts.is_empty(),
+            target_press: outcome.reach_touch.peak_force,
             reverse_hit: outcome.reverse_check.as_ref().map(|r| r.would_hit),
             trial_time: outcome.trial_time,
             wall_time: outcome.wall_time,
@@ -103,6 +107,7 @@ impl TrialSummary {
             object_moved: 0.0,
             aborted: false,
             clutter_contact: false,
+            target_press: 0.0,
             reverse_hit: None,
             trial_time: 0.0,
             wall_time: 0.0,
@@ -253,6 +258,42 @@ impl ClutterRates {
     }
 }
 
+/// A press of the robot on the target before the close harder than this counts as ploughing into
+/// it, N: the fingers meant to reach their goals beside the object (Sec. 3.3, "the fingers always
+/// opened sufficiently to accept the object without colliding with it"); brushing it is a few N.
+pub const PRESS_THRESHOLD: f64 = 20.0;
+
+/// How hard the reaches pressed on the target before the close.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PressFigures {
+    /// Trials whose reach ran.
+    pub reached: usize,
+    /// Of those, how many pressed the target harder than [`PRESS_THRESHOLD`].
+    pub pressed: usize,
+    /// The hardest press of them all, N.
+    pub hardest: f64,
+}
+
+impl PressFigures {
+    /// Counts over `trials`.
+    pub fn of(trials: &[TrialSummary]) -> Self {
+        let reached: Vec<_> = trials.iter().filter(|t| t.reached()).collect();
+        Self {
+            reached: reached.len(),
+            pressed: reached
+                .iter()
+                .filter(|t| t.target_press > PRESS_THRESHOLD)
+                .count(),
+            hardest: reached.iter().map(|t| t.target_press).fold(0.0, f64::max),
+        }
+    }
+
+    /// Share of reached trials that pressed the target (0 when none reached).
+    pub fn rate(&self) -> f64 {
+        ratio(self.pressed, self.reached)
+    }
+}
+
 /// `a / b`, 0 when `b` is 0.
 pub fn ratio(a: usize, b: usize) -> f64 {
     if b == 0 { 0.0 } else { a as f64 / b as f64 }
@@ -274,6 +315,23 @@ mod tests {
         s.clutter_contact = contact;
         s.reverse_hit = hit;
         s
+    }
+
+    #[test]
+    fn presses_count_reached_trials_above_the_threshold_only() {
+        let mut trials = [
+            summary(true, false, None),
+            summary(true, false, None),
+            summary(true, false, None),
+            summary(false, false, None),
+        ];
+        for (t, f) in trials.iter_mut().zip([3.0, 20.5, 250.0, 900.0]) {
+            t.target_press = f;
+        }
+        let p = PressFigures::of(&trials);
+        assert_eq!((p.reached, p.pressed), (3, 2));
+        assert_eq!(p.hardest, 250.0);
+        assert!((p.rate() - 2.0 / 3.0).abs() < 1e-12);
     }
 
     #[test]
