@@ -22,7 +22,8 @@ pub struct LandscapeParams {
     pub grasps: usize,
     /// Seed of the random grasps (default `1`); random grasp `i` runs with placement seed `i + 1`.
     pub seed: u64,
-    /// How many of the best random grasps are re-run (default `10`).
+    /// How many of the best random grasps are re-run, with every other one tied with the last of
+    /// them (default `10`; see [`best_indices`]).
     pub reevaluate: usize,
     /// Placement seeds of each re-run, `1..=seeds` (default `10`).
     pub seeds: usize,
@@ -92,12 +93,28 @@ pub fn mean_std(values: &[f64]) -> (f64, f64) {
     (mean, var.sqrt())
 }
 
-/// Indices of the `k` highest rewards above zero, highest first, ties in index order: the random
-/// grasps worth re-running (a grasp that scored 0 once is not a candidate for the best).
+/// Indices of the `k` highest rewards above zero and of every other reward equal to the k-th,
+/// highest first, ties in index order: the random grasps worth re-running (a grasp that scored 0
+/// once is not a candidate for the best).
+///
+/// The reward saturates at 1 for a grasp whose fingers hardly move while lifting, so many random
+/// grasps can tie at the top: cut at k in index order, the paddle's landscape once re-ran 10 of
+/// its 15 grasps at 1.000 and missed the two that score 1.0 in every seed (its oracle read 0.856
+/// instead of 1.000).
 pub fn best_indices(rewards: &[f64], k: usize) -> Vec<usize> {
     let mut order: Vec<usize> = (0..rewards.len()).filter(|&i| rewards[i] > 0.0).collect();
     order.sort_by(|&a, &b| rewards[b].total_cmp(&rewards[a]).then(a.cmp(&b)));
-    order.truncate(k);
+    if k == 0 {
+        return Vec::new();
+    }
+    if let Some(&last) = order.get(k - 1) {
+        let cut = rewards[last];
+        let tied = order[k..]
+            .iter()
+            .take_while(|&&i| rewards[i] == cut)
+            .count();
+        order.truncate(k + tied);
+    }
     order
 }
 
@@ -216,8 +233,13 @@ impl Landscape {
         let p = &self.params;
         let n = self.trials.len();
         let mut s = format!(
-            "# Reward landscape of `{}`\n\n{} uniform random grasps in the scene's bounds (grasp seed {}, placement seed = index + 1); the best {} re-run over placement seeds 1–{}.\n\n",
-            self.scene, n, p.seed, p.reevaluate, p.seeds
+            "# Reward landscape of `{}`\n\n{} uniform random grasps in the scene's bounds (grasp seed {}, placement seed = index + 1); the best {} (and any tied with the last of them: {} in all) re-run over placement seeds 1–{}.\n\n",
+            self.scene,
+            n,
+            p.seed,
+            p.reevaluate,
+            self.reevaluated.len(),
+            p.seeds
         );
         let bounds = |b: &[f64; 6]| b.map(|v| format!("{v:.3}")).join(", ");
         let _ = writeln!(
@@ -400,11 +422,20 @@ mod tests {
     }
 
     #[test]
-    fn best_indices_skip_zeros_and_break_ties_by_index() {
+    fn best_indices_skip_zeros_and_order_ties_by_index() {
         let rewards = [0.0, 0.5, 0.9, 0.5, 0.0, 0.7];
-        assert_eq!(best_indices(&rewards, 3), vec![2, 5, 1]);
+        assert_eq!(best_indices(&rewards, 2), vec![2, 5]);
         assert_eq!(best_indices(&rewards, 10), vec![2, 5, 1, 3]);
         assert!(best_indices(&[0.0, 0.0], 2).is_empty());
+        assert!(best_indices(&rewards, 0).is_empty());
+    }
+
+    #[test]
+    fn best_indices_keep_every_grasp_tied_with_the_last_one_kept() {
+        let rewards = [0.0, 0.5, 0.9, 0.5, 0.0, 0.7, 0.5, 1.0];
+        assert_eq!(best_indices(&rewards, 3), vec![7, 2, 5]);
+        assert_eq!(best_indices(&rewards, 4), vec![7, 2, 5, 1, 3, 6]);
+        assert_eq!(best_indices(&[1.0, 1.0, 1.0], 1), vec![0, 1, 2]);
     }
 
     #[test]

@@ -47,7 +47,8 @@ pub struct LandscapeArgs {
     /// Placement seeds of each re-run of the best random grasps (seeds 1..=N).
     #[arg(long, default_value_t = 10)]
     pub seeds: usize,
-    /// How many of the best random grasps to re-run.
+    /// How many of the best random grasps to re-run (and every other one tied with the last of
+    /// them).
     #[arg(long, default_value_t = 10)]
     pub best: usize,
     /// Seed of the random grasps.
