@@ -55,8 +55,9 @@ pub struct DetractorParams {
     /// learning runs (`grasplab bench grasp`, each trial again with `grasplab grasp --scene S
     /// --grasp=... --seed S·10000+n --json`): the paddle's mean reward 0.524 at 0, 0.540 at 4,
     /// 0.615 at 8, 0.659 at 16 and 0.641 at 32, with a press of more than 20 N on the target
-    /// before the close in 15.8, 12.1, 11.5, 9.7 and 6.7 % of them; at 16 the can 0.818 → 0.793
-    /// and the box 0.834 → 0.871 (presses 30 → 29 % and 47 → 31 %), clutter contacts unchanged.
+    /// before the close in 15.8, 12.1, 11.5, 9.7 and 6.7 % of them (an experiment build; these
+    /// sums give 0.656 at 16); at 16 the can 0.818 → 0.789 and the box 0.834 → 0.871 (presses 30
+    /// → 29 % and 47 → 31 %), clutter contacts the same but for one of the box's 80 trials.
     /// Summing the target's and the clutter's fields apart instead of in one blend, the fingers
     /// opened into the clutter: contacts 22 → 26 % on the paddle's grasps at 16.
     pub reach_opening: f64,
