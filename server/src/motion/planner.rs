@@ -470,6 +470,7 @@ impl<'a> Reactive<'a> {
         // The fingertips once per step: the hand's push at the tips and the fingers' own fields
         // read the same tips.
         self.tips.clear();
+        // (Near clutter the tips are needed even with both finger gains set to 0.)
         if near_clutter || fingers_on {
             for (s, hand_from_finger) in fingers.iter().zip(self.hand_from_finger) {
                 let world_from_finger = pose * hand_from_finger;
