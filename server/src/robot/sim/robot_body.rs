@@ -97,8 +97,15 @@ impl RobotBody {
         }
         // The servo controllers compensate the robot's own weight; the object's weight still
         // reaches the joints through the contacts.
+        // A robot never sleeps: rapier puts an island to sleep once its bodies have moved slower
+        // than a threshold for 2 s, and a sleeping multibody ignores its motors' new targets.
+        // A reach slowed to the real arm's limits (`SafetyParams::default()`) lingers that long
+        // where the planned hand pauses before its descent, and the arm then stayed where it
+        // fell asleep, 28 mm above its grasp, with its fingers frozen open.
         for body in &link_bodies {
-            physics.bodies[*body].set_gravity_scale(0.0, false);
+            let rb = &mut physics.bodies[*body];
+            rb.set_gravity_scale(0.0, false);
+            *rb.activation_mut() = RigidBodyActivation::cannot_sleep();
         }
         // Joints, in the URDF's order.
         let mut joint_handles = std::collections::HashMap::new();
