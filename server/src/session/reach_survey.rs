@@ -80,7 +80,8 @@ pub struct ReachFigures {
     pub max_step: f64,
     /// The planned reach's duration, s.
     pub duration: f64,
-    /// The slowdown that makes it fit the real limits (1: it fits as planned).
+    /// How many times longer than planned the reach takes once timed to the real limits (1: it
+    /// fits as planned).
     pub slowdown: f64,
     /// Its duration once fitted, s.
     pub fitted_duration: f64,

@@ -141,16 +141,21 @@ fn the_arm_tracks_the_planned_reach_within_two_millimetres() {
     assert!(outcome.tracking.max_orientation_error < 0.01);
 }
 
-/// Timed to the real PA-10's limits the same reach takes about three times as long and lingers
-/// where the planned hand pauses above the lid. The arm used to fall asleep there (rapier sleeps
-/// an island that moved slowly for 2 s, and a sleeping multibody ignores its motors), stopped
-/// 28 mm above its grasp with the fingers frozen open, and every demonstrated box grasp scored 0.
+/// Timed to slow limits (a quarter of the PA-10's speeds, 5 rad/s²) the same reach takes several
+/// times as long and lingers where the planned hand pauses above the lid. The arm used to fall
+/// asleep there (rapier sleeps an island that moved slowly for 2 s, and a sleeping multibody
+/// ignores its motors): timed uniformly to the real limits it stopped 28 mm above its grasp with
+/// the fingers frozen open, and every demonstrated box grasp scored 0.
 #[test]
-fn a_reach_slowed_to_the_real_arms_limits_tracks_its_plan_and_lifts() {
+fn a_reach_slowed_to_the_arms_limits_tracks_its_plan_and_lifts() {
     let scene = scene("wooden-box");
     let skill = load_scene_skill(&scene).unwrap();
     let params = SimParams {
-        safety: crate::robot::SafetyParams::default(),
+        safety: crate::robot::SafetyParams {
+            velocity_scale: 0.25,
+            acceleration: 5.0,
+            ..crate::robot::SafetyParams::default()
+        },
         ..SimParams::default()
     };
     let robot = SimRobot::new(scene, params, 1).unwrap();
@@ -161,7 +166,7 @@ fn a_reach_slowed_to_the_real_arms_limits_tracks_its_plan_and_lifts() {
         .find(|p| p.phase == Phase::Reach)
         .unwrap();
     assert!(
-        reach.end - reach.start > 3.0,
+        reach.end - reach.start > 5.0,
         "the reach was not slowed: {:.2} s",
         reach.end - reach.start
     );
