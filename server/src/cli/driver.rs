@@ -9,7 +9,7 @@ use std::sync::Arc;
 use anyhow::Context;
 
 use grasplab::robot::remote::sim_driver::{DriverParams, serve};
-use grasplab::robot::{SimParams, SimRobot};
+use grasplab::robot::{SafetyParams, SimParams, SimRobot};
 use grasplab::session::load_scene;
 
 /// Options of `grasplab driver`.
@@ -38,6 +38,11 @@ pub struct DriverArgs {
     /// pose against the scene's object model.
     #[arg(long)]
     pub raw_ecvds: bool,
+    /// Declare and simulate the real PA-10's limits (the URDF speeds, 20 rad/s²) instead of the
+    /// simulator's 100 × ones: the server then times every reach to them, as it would for the
+    /// real arm (server/docs/driver-protocol.md, "Timing").
+    #[arg(long)]
+    pub real_limits: bool,
     /// Directory of the shipped scenes (default: the repository's scenes/).
     #[arg(long)]
     pub scenes_dir: Option<PathBuf>,
@@ -59,7 +64,15 @@ pub fn driver(args: &DriverArgs) -> anyhow::Result<()> {
         .with_context(|| format!("robot model {} not found", scene.robot_urdf().as_str()))?;
     let urdf = std::fs::read_to_string(&urdf_path)
         .with_context(|| format!("reading {}", urdf_path.display()))?;
-    let robot = SimRobot::new(scene, SimParams::default(), args.seed)?;
+    let params = SimParams {
+        safety: if args.real_limits {
+            SafetyParams::default()
+        } else {
+            SafetyParams::simulated()
+        },
+        ..SimParams::default()
+    };
+    let robot = SimRobot::new(scene, params, args.seed)?;
     let listener =
         TcpListener::bind(&args.bind).with_context(|| format!("binding {}", args.bind))?;
     let addr = listener.local_addr()?;
