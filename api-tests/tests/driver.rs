@@ -1,7 +1,7 @@
 //! Black-box tests of the remote backend against the real binaries: a session through the
 //! reference driver (`grasplab driver --sim`) as through the built-in simulator, a driver killed
-//! in the middle of a trial and replaced, drivers that break the protocol or go silent, and the
-//! emergency stop's latency to the driver.
+//! in the middle of a trial and replaced, drivers that break the protocol or go silent, the
+//! emergency stop's latency to the driver, and a driver declaring the real arm's limits.
 
 use std::net::TcpListener;
 use std::time::{Duration, Instant};
@@ -474,4 +474,38 @@ fn a_driver_that_sends_raw_ecvds_has_the_server_estimate_the_pose_as_the_simulat
     );
     let (ra, rb) = (a["reward"].as_f64().unwrap(), b["reward"].as_f64().unwrap());
     assert!((ra - rb).abs() < 0.02, "sim {ra} against remote {rb}");
+}
+
+#[test]
+fn a_driver_declaring_the_real_arms_limits_gets_every_reach_timed_to_them() {
+    // The reference driver with --real-limits declares the PA-10's URDF speeds and 20 rad/s²:
+    // the server times each reach to them (slower than planned, never refused), and the
+    // simulated arm under those limits still reaches and lifts.
+    let driver = Driver::start_with("wooden-box", "127.0.0.1:0", &["--real-limits"]);
+    let s = Server::start_temp();
+    let sim = create(&s, json!({"scene": "wooden-box", "seed": 1}));
+    let remote = create(
+        &s,
+        json!({"scene": "wooden-box", "seed": 1, "backend": "remote", "driver": driver.url}),
+    );
+    let a = trial(&s, &sim);
+    let b = trial(&s, &remote);
+    let time = |t: &Value| t["timings"]["trial_time"].as_f64().unwrap();
+    println!(
+        "real limits: sim trial {:.2} s reward {:.3}, remote trial {:.2} s reward {:.3}",
+        time(&a),
+        a["reward"],
+        time(&b),
+        b["reward"]
+    );
+    assert!(b["failure"].is_null(), "{b}");
+    assert_eq!(a["grasp"], b["grasp"]);
+    assert!(
+        time(&b) > time(&a) + 1.0,
+        "the reach was not slowed: {} s against {} s",
+        time(&b),
+        time(&a)
+    );
+    assert!(b["lifted"].as_bool().unwrap(), "{b}");
+    assert!(b["reward"].as_f64().unwrap() > 0.5, "{b}");
 }
