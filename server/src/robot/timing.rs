@@ -241,8 +241,8 @@ pub fn path_profile(
     // The interval of s̈ the limits allow at sample k moving at x.
     let accel_range = |k: usize, x: f64| -> (f64, f64) {
         let (mut lo, mut hi) = (f64::NEG_INFINITY, f64::INFINITY);
-        for j in 0..dof {
-            let a = share * joints[j].acceleration;
+        for (j, joint) in joints.iter().enumerate().take(dof) {
+            let a = share * joint.acceleration;
             let (p, c) = (d1(k, j), d2(k, j));
             if p.abs() < 1e-12 {
                 continue;
