@@ -9,7 +9,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 
 use super::grasp::parse_grasp;
 use grasplab::motion::PlanParams;
-use grasplab::robot::{Phase, SafetyParams, SimParams, SimRobot};
+use grasplab::robot::{Phase, SimParams, SimRobot};
 use grasplab::scene::parse_demonstrated_grasps;
 use grasplab::session::{load_scene, load_scene_skill, run_trial};
 
@@ -104,14 +104,7 @@ pub fn bench(args: &SimBenchArgs) -> anyhow::Result<String> {
         let grasp = jittered(base, args.jitter, k);
         let seed = args.seed.unwrap_or(k as u64 + 1);
         bar.set_message(format!("trial {}", k + 1));
-        let params = SimParams {
-            safety: if args.real_limits {
-                SafetyParams::default()
-            } else {
-                SafetyParams::simulated()
-            },
-            ..SimParams::default()
-        };
+        let params = SimParams::at_limits(args.real_limits);
         let robot = SimRobot::new(scene.clone(), params, seed)?;
         let trial = run_trial(robot, &skill, &grasp, &PlanParams::default())?;
         let o = &trial.outcome;

@@ -9,7 +9,7 @@ use std::sync::Arc;
 use anyhow::Context;
 
 use grasplab::robot::remote::sim_driver::{DriverParams, serve};
-use grasplab::robot::{SafetyParams, SimParams, SimRobot};
+use grasplab::robot::{SimParams, SimRobot};
 use grasplab::session::load_scene;
 
 /// Options of `grasplab driver`.
@@ -64,14 +64,7 @@ pub fn driver(args: &DriverArgs) -> anyhow::Result<()> {
         .with_context(|| format!("robot model {} not found", scene.robot_urdf().as_str()))?;
     let urdf = std::fs::read_to_string(&urdf_path)
         .with_context(|| format!("reading {}", urdf_path.display()))?;
-    let params = SimParams {
-        safety: if args.real_limits {
-            SafetyParams::default()
-        } else {
-            SafetyParams::simulated()
-        },
-        ..SimParams::default()
-    };
+    let params = SimParams::at_limits(args.real_limits);
     let robot = SimRobot::new(scene, params, args.seed)?;
     let listener =
         TcpListener::bind(&args.bind).with_context(|| format!("binding {}", args.bind))?;

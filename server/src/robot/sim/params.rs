@@ -121,3 +121,18 @@ impl Default for SimParams {
         }
     }
 }
+
+impl SimParams {
+    /// The defaults, with the arm held to the real PA-10's limits (`SafetyParams::default()`:
+    /// the URDF speeds, 20 rad/s²) when `real`, to the simulator's own otherwise.
+    pub fn at_limits(real: bool) -> Self {
+        Self {
+            safety: if real {
+                SafetyParams::default()
+            } else {
+                SafetyParams::simulated()
+            },
+            ..Self::default()
+        }
+    }
+}
