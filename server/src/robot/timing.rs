@@ -82,9 +82,10 @@ impl TimedReach {
 /// `plan`'s reach (`path.q[k]` at `plan.times[k]`) as set-points at `rate` Hz for an arm at rest
 /// at `start`, slowed until its speeds and accelerations fit `limits`: uniformly or along the
 /// path, whichever fitting timing is shorter (see the module doc). A reach within the limits at
-/// `rate` is returned as [`resample`] gives it — for a plan already at `rate`, the plan itself. A reach that still exceeds them after [`FIT_ROUNDS`]
-/// (which would take a path the check refuses anyway, e.g. with a jump) is returned as slowed
-/// as it got: the safety check names what is left.
+/// `rate` is returned as [`resample`] gives it — for a plan already at `rate`, the plan itself.
+/// A reach that still exceeds them after [`FIT_ROUNDS`] (which would take a path the check
+/// refuses anyway, e.g. with a jump) is returned as slowed as it got: the safety check names
+/// what is left.
 pub fn fit_reach(
     limits: &SafetyLimits,
     plan: &Plan,
@@ -109,14 +110,15 @@ pub fn fit_reach(
             slowdown: 1.0,
         };
     }
+    let planned = plan.times[plan.times.len() - 1] - plan.times[0];
     let uniform = fit_rounds(
         limits,
         start,
         peak.slowdown() * (1.0 + MARGIN),
+        planned,
         |slowdown| stretched(plan, path, rate, slowdown),
     );
-    let planned_rate =
-        (plan.times.len() - 1) as f64 / (plan.times[plan.times.len() - 1] - plan.times[0]);
+    let planned_rate = (plan.times.len() - 1) as f64 / planned;
     let along =
         path_profile(limits, &path.q, planned_rate, rate, PROFILE_SHARE).and_then(|times| {
             // The profile's own start: as fast as it is, then slower by what the sampling leaves.
@@ -125,9 +127,14 @@ pub fn fit_reach(
             let timed = if peak.within() {
                 first
             } else {
-                fit_rounds(limits, start, peak.slowdown() * (1.0 + MARGIN), |factor| {
-                    warped(plan, path, rate, &times, factor)
-                })
+                let profile = times[times.len() - 1];
+                fit_rounds(
+                    limits,
+                    start,
+                    peak.slowdown() * (1.0 + MARGIN),
+                    profile,
+                    |factor| warped(plan, path, rate, &times, factor),
+                )
             };
             limits
                 .peak_rates(&timed.times, &timed.arm, start)
@@ -144,15 +151,17 @@ pub fn fit_reach(
 /// the rest is room for the sampling at the stream's rate (`0.9`).
 const PROFILE_SHARE: f64 = 0.9;
 
-/// `timing(factor)` from `factor` on, slowed further by what is left above the limits, at most
-/// [`FIT_ROUNDS`] times; the last one tried.
+/// `timing(factor)` (a timing `factor` times longer than `base` s, rounded up to whole periods)
+/// from `factor` on, slowed further by what is left above the limits, at most [`FIT_ROUNDS`]
+/// times; the last one tried. Each round scales the duration the last one actually had, so a
+/// factor that rounds to the same number of periods is not tried twice.
 fn fit_rounds(
     limits: &SafetyLimits,
     start: &[f64],
     factor: f64,
+    base: f64,
     timing: impl Fn(f64) -> TimedReach,
 ) -> TimedReach {
-    let mut factor = factor;
     let mut timed = timing(factor);
     for _ in 1..FIT_ROUNDS {
         let peak = limits.peak_rates(&timed.times, &timed.arm, start);
@@ -163,8 +172,7 @@ fn fit_rounds(
         // ends at speed, a kink) stays a step of the same size over one period at the stream's
         // rate, so its acceleration falls only as `1 / s`.
         let left = peak.speed.max(peak.acceleration).max(1.0);
-        factor *= left * (1.0 + MARGIN);
-        timed = timing(factor);
+        timed = timing(timed.duration() / base * left * (1.0 + MARGIN));
     }
     timed
 }
@@ -196,8 +204,12 @@ pub fn path_profile(
     if n < 2 {
         return None;
     }
+    if q.windows(2).all(|w| w[0] == w[1]) {
+        return None;
+    }
     let joints = limits.joints();
     let dof = joints.len().min(q[0].len());
+    let h = 1.0 / stream_rate;
     let at = |k: usize, j: usize| q[k.min(n - 1)][j];
     // Central first and second differences per sample (one-sided at the ends).
     let d1 = |k: usize, j: usize| {
@@ -219,7 +231,6 @@ pub fn path_profile(
                     let (v, a) = (share * joints[j].velocity, share * joints[j].acceleration);
                     let (p, c) = (d1(k, j).abs(), d2(k, j).abs());
                     let speed = if p > 0.0 { v / p } else { f64::INFINITY };
-                    let h = 1.0 / stream_rate;
                     let bend = if c > 0.0 {
                         if a * h * h <= c {
                             a * h / c
@@ -235,9 +246,6 @@ pub fn path_profile(
                 .powi(2)
         })
         .collect();
-    if q.windows(2).all(|w| w[0] == w[1]) {
-        return None;
-    }
     // The interval of s̈ the limits allow at sample k moving at x.
     let accel_range = |k: usize, x: f64| -> (f64, f64) {
         let (mut lo, mut hi) = (f64::NEG_INFINITY, f64::INFINITY);
@@ -519,14 +527,19 @@ mod tests {
             .collect();
         let peak = f.limits.peak_rates(&plan.times, &path.q, &home);
         assert!((2.4..2.6).contains(&peak.acceleration), "{peak:?}");
-        let uniform = fit_rounds(&f.limits, &home, peak.slowdown() * (1.0 + MARGIN), |s| {
-            stretched(&plan, &path, 100.0, s)
-        });
+        let uniform = fit_rounds(
+            &f.limits,
+            &home,
+            peak.slowdown() * (1.0 + MARGIN),
+            plan.duration,
+            |s| stretched(&plan, &path, 100.0, s),
+        );
+        check(&f, &uniform.times, &uniform.arm).unwrap();
         let timed = fit_reach(&f.limits, &plan, &path, &home, 100.0);
         check(&f, &timed.times, &timed.arm).unwrap();
         // Speeding up to 0.5 rad/s at 18 rad/s² takes 28 ms, and as long to stop.
         assert!(
-            timed.slowdown <= 1.15 && uniform.slowdown >= 2.0,
+            timed.slowdown <= 1.15 && uniform.slowdown >= 2.5,
             "{} (uniformly {})",
             timed.slowdown,
             uniform.slowdown
