@@ -480,7 +480,8 @@ fn a_driver_that_sends_raw_ecvds_has_the_server_estimate_the_pose_as_the_simulat
 fn a_driver_declaring_the_real_arms_limits_gets_every_reach_timed_to_them() {
     // The reference driver with --real-limits declares the PA-10's URDF speeds and 20 rad/s²:
     // the server times each reach to them (slower than planned, never refused), and the
-    // simulated arm under those limits still reaches and lifts.
+    // simulated arm under those limits still reaches and lifts. A built-in simulator session
+    // with `"limits": "real"` runs the same trial as the driver does.
     let driver = Driver::start_with("wooden-box", "127.0.0.1:0", &["--real-limits"]);
     let s = Server::start_temp();
     let sim = create(&s, json!({"scene": "wooden-box", "seed": 1}));
@@ -488,15 +489,29 @@ fn a_driver_declaring_the_real_arms_limits_gets_every_reach_timed_to_them() {
         &s,
         json!({"scene": "wooden-box", "seed": 1, "backend": "remote", "driver": driver.url}),
     );
+    let sim_real = create(
+        &s,
+        json!({"scene": "wooden-box", "seed": 1, "limits": "real"}),
+    );
+    // Stored and shown: the simulator's own by default, the driver's (null) for remote.
+    assert_eq!(sim["limits"], "simulator", "{sim}");
+    assert_eq!(remote["limits"], Value::Null, "{remote}");
+    let id = sim_real["id"].as_str().unwrap();
+    let (_, shown) = s.get(&format!("/api/sessions/{id}"));
+    assert_eq!(shown["limits"], "real", "{shown}");
     let a = trial(&s, &sim);
     let b = trial(&s, &remote);
+    let c = trial(&s, &sim_real);
     let time = |t: &Value| t["timings"]["trial_time"].as_f64().unwrap();
     println!(
-        "real limits: sim trial {:.2} s reward {:.3}, remote trial {:.2} s reward {:.3}",
+        "real limits: sim trial {:.2} s reward {:.3}, remote trial {:.2} s reward {:.3}, \
+         sim at the real limits {:.2} s reward {:.3}",
         time(&a),
         a["reward"],
         time(&b),
-        b["reward"]
+        b["reward"],
+        time(&c),
+        c["reward"]
     );
     assert!(b["failure"].is_null(), "{b}");
     assert_eq!(a["grasp"], b["grasp"]);
@@ -508,4 +523,13 @@ fn a_driver_declaring_the_real_arms_limits_gets_every_reach_timed_to_them() {
     );
     assert!(b["lifted"].as_bool().unwrap(), "{b}");
     assert!(b["reward"].as_f64().unwrap() > 0.5, "{b}");
+    assert!(c["failure"].is_null(), "{c}");
+    assert_eq!(a["grasp"], c["grasp"]);
+    assert!(
+        (time(&c) - time(&b)).abs() < 0.1,
+        "the simulator at the real limits took {} s, the driver declaring them {} s",
+        time(&c),
+        time(&b)
+    );
+    assert!(c["lifted"].as_bool().unwrap(), "{c}");
 }

@@ -225,6 +225,18 @@ fn session_requests_with_bad_input_are_refused() {
             .starts_with("demonstration: "),
         "{v}"
     );
+    for (body, field) in [
+        (json!({"scene": "wooden-box", "limits": "fast"}), "limits: "),
+        (
+            json!({"scene": "wooden-box", "backend": "remote", "driver": "ws://127.0.0.1:9",
+                   "limits": "real"}),
+            "limits: ",
+        ),
+    ] {
+        let (status, v) = s.post("/api/sessions", &body);
+        assert_eq!(status, 422, "{body}: {v}");
+        assert!(v["message"].as_str().unwrap().starts_with(field), "{v}");
+    }
     let (_, list) = s.get("/api/sessions");
     assert_eq!(list, json!([]));
     let (_, learners) = s.get("/api/learners");

@@ -10,7 +10,8 @@ use indicatif::{ProgressBar, ProgressStyle};
 use grasplab::lab::{Demonstrations, Learners};
 use grasplab::scene::SceneLibrary;
 use grasplab::session::{
-    Backend, BackendFactory, LearnerOptions, SessionSettings, SessionSpec, Sessions, TrialRecord,
+    ArmLimits, Backend, BackendFactory, LearnerOptions, SessionSettings, SessionSpec, Sessions,
+    TrialRecord,
 };
 use grasplab::store::Store;
 use grasplab::telemetry::{RecordingSinks, ViewerUrl};
@@ -30,6 +31,10 @@ pub struct RunArgs {
     /// Start the learner without the scene's demonstrated grasps as prior data.
     #[arg(long)]
     pub no_demonstrations: bool,
+    /// Time and check the arm's reaches against the real PA-10's limits (the URDF speeds,
+    /// 20 rad/s²) instead of the simulator's 100 × ones: the session runs as the lab's arm would.
+    #[arg(long)]
+    pub real_limits: bool,
     /// Data directory the session, its learner and its trials are committed to (the server's
     /// `--data-dir` shows them later; do not share it with a server that is running, whose runs
     /// this command would mark interrupted at start).
@@ -101,6 +106,11 @@ pub fn run(args: &RunArgs) -> anyhow::Result<String> {
             use_demonstrations: !args.no_demonstrations,
             demonstration: None,
             driver: None,
+            limits: if args.real_limits {
+                ArmLimits::Real
+            } else {
+                ArmLimits::Simulator
+            },
         },
     })?;
     let bar = ProgressBar::new(u64::from(args.trials));

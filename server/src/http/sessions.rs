@@ -19,8 +19,8 @@ use super::json::{ApiBytes, ApiJson, ApiQuery, IgnoredBody, is_json};
 use super::learners::{MeritQuery, MeritSlice, merit_slice};
 use crate::scene::parse_demonstrated_grasps;
 use crate::session::{
-    Backend, LearnerOptions, RunId, RunView, SessionEvent, SessionId, SessionSettings, SessionSpec,
-    SessionView, TrialRecord, TrialTrajectories, UploadedGrasp,
+    ArmLimits, Backend, LearnerOptions, RunId, RunView, SessionEvent, SessionId, SessionSettings,
+    SessionSpec, SessionView, TrialRecord, TrialTrajectories, UploadedGrasp,
 };
 
 /// Most trials one page lists.
@@ -74,6 +74,23 @@ pub struct CreateSessionRequest {
     /// the skill learned from it instead of the scene's motion demonstration.
     #[schema(pattern = "^[A-Za-z0-9_-]{1,64}$")]
     pub demonstration: Option<String>,
+    /// The limits a `sim` session's arm is timed to and checked against: `simulator` (default:
+    /// 100 × the URDF speeds, reaches run as planned) or `real` (the PA-10's URDF speeds and
+    /// 20 rad/s², reaches slowed as the lab's arm would run them). A `remote` robot's are its
+    /// driver's, so `real` is refused there.
+    #[schema(value_type = Option<ArmLimitsIn>)]
+    pub limits: Option<String>,
+}
+
+/// The arm limits a simulated session can have.
+#[derive(Debug, ToSchema)]
+#[schema(rename_all = "lowercase")]
+#[allow(dead_code)]
+pub enum ArmLimitsIn {
+    /// The simulator's own (100 × the URDF speeds, 10⁴ rad/s²).
+    Simulator,
+    /// The real PA-10's (the URDF speeds, 20 rad/s²).
+    Real,
 }
 
 /// The robot backends a session can have.
@@ -142,6 +159,10 @@ pub struct SessionOut {
     pub use_demonstrations: bool,
     /// The uploaded demonstration the session reaches with; null: the scene's own.
     pub demonstration: Option<String>,
+    /// The limits a `sim` session's arm is timed to: `simulator` or `real`; null for `remote`,
+    /// whose driver declares its arm's.
+    #[schema(value_type = Option<ArmLimitsIn>)]
+    pub limits: Option<String>,
     /// The scene's measured oracle, when the server knows one (shipped scenes with a landscape
     /// report); learning is judged by how close the last trials' rewards come to it.
     pub oracle: Option<OracleOut>,
@@ -335,6 +356,7 @@ fn session_out(v: &SessionView) -> SessionOut {
         learner_id: v.learner.to_string(),
         use_demonstrations: v.settings.use_demonstrations,
         demonstration: v.settings.demonstration.clone(),
+        limits: (v.backend == Backend::Sim).then(|| v.settings.limits.as_str().into()),
         oracle: v.oracle.as_ref().map(|o| OracleOut {
             mean: o.mean,
             std: o.std,
@@ -411,6 +433,12 @@ pub async fn create_session(
             "backend: {backend_name:?} is not a backend (known: \"sim\", \"remote\")"
         ))
     })?;
+    let limits_name = req.limits.as_deref().unwrap_or("simulator");
+    let limits = ArmLimits::parse(limits_name).ok_or_else(|| {
+        ApiError::invalid(format!(
+            "limits: {limits_name:?} are not arm limits (known: \"simulator\", \"real\")"
+        ))
+    })?;
     let learner = req.learner.unwrap_or_default();
     let spec = SessionSpec {
         scene: req.scene,
@@ -425,6 +453,7 @@ pub async fn create_session(
             use_demonstrations: req.use_demonstrations.unwrap_or(true),
             demonstration: req.demonstration,
             driver: req.driver,
+            limits,
         },
     };
     let sessions = state.sessions.clone();

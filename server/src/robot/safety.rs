@@ -45,13 +45,14 @@ impl Default for SafetyParams {
 impl SafetyParams {
     /// The simulated arm's limits: its servo follows any set-point, so speed and acceleration
     /// are bounded only against wild jumps (100 × the URDF speeds, 10⁴ rad/s²). Joint ranges
-    /// and the workspace are checked as for a real arm. Not the real limits, because none of
-    /// the planned reaches fits them as planned: over the demonstrated and 300 random grasps
-    /// of each shipped scene (`grasplab bench reach`), the peak speed is 1.4–5.5 × the URDF's
-    /// (median per scene, J2 mostly) and the peak acceleration 80–290 rad/s² against 20, so
-    /// timing them to the real limits ([`crate::robot::timing`]) slows the median reach 4–14 ×
-    /// and would move every learned result; `SimParams::safety = SafetyParams::default()`
-    /// (`grasplab bench sim --real-limits`) runs the simulator that way. Before the continuity
+    /// and the workspace are checked as for a real arm. Not the real limits by default, because
+    /// none of the planned reaches fits them as planned: over the demonstrated and 300 random
+    /// grasps of each shipped scene (`grasplab bench reach`), the peak speed is 1.5–5.4 × the
+    /// URDF's (median per scene, J2 mostly) and the peak acceleration 85–296 rad/s² against
+    /// 20, so timing them to the real limits ([`crate::robot::timing`]) slows the median reach
+    /// 2.2–3.0 × (box, can) and 6.8–6.9 × (paddle) and would move every learned result. A
+    /// session with [`crate::session::ArmLimits::Real`] (`grasplab bench sim --real-limits`,
+    /// `grasplab run --real-limits`) runs the simulator at the real ones. Before the continuity
     /// rule of [`crate::robot::reach::joint_path`], single steps reached 83 × a joint's limit
     /// and 7.9·10³ rad/s² where the inverse kinematics changed branch (the paddle scenes).
     pub fn simulated() -> Self {

@@ -13,7 +13,7 @@ use plotters::prelude::*;
 
 use super::error::SessionError;
 use super::landscape::mean_std;
-use super::robot_factory::Backend;
+use super::robot_factory::{ArmLimits, Backend};
 use super::sessions::Sessions;
 use super::spec::{
     LearnerOptions, SESSION_NOISE_STD, SESSION_SIGNAL_STD, SessionSettings, SessionSpec,
@@ -403,6 +403,7 @@ fn run_session(
             use_demonstrations: true,
             demonstration: None,
             driver: None,
+            limits: ArmLimits::Simulator,
         },
     })?;
     tracing::info!(session = %session.id(), scene = %plan.scene, seed, "bench grasp run started");

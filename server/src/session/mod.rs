@@ -29,7 +29,7 @@ pub use error::SessionError;
 pub use events::{EVENT_BUFFER, SessionEvent};
 pub use grasp_session::{GraspSession, GraspUpload, RunState, RunView, SessionView, UploadedGrasp};
 pub use prior::{PriorError, prior_observations, scene_demonstrated_grasps};
-pub use robot_factory::{Backend, BackendFactory, RobotFactory};
+pub use robot_factory::{ArmLimits, Backend, BackendFactory, RobotFactory};
 pub use sessions::{EmergencyStop, RECORDINGS_DIR, Sessions};
 pub use single_trial::{Executed, Trial, load_scene, observe_plan_execute, run_trial};
 pub use spec::{LearnerOptions, RunId, SessionId, SessionSettings, SessionSpec, trial_seed};

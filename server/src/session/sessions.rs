@@ -9,7 +9,7 @@ use super::attempt::load_scene_skill;
 use super::error::SessionError;
 use super::grasp_session::{GraspSession, SessionParts, SessionView, stored_runs};
 use super::prior::{prior_observations, scene_demonstrated_grasps};
-use super::robot_factory::{Backend, RobotFactory};
+use super::robot_factory::{ArmLimits, Backend, RobotFactory};
 use super::spec::{
     SESSION_NOISE_STD, SESSION_SIGNAL_STD, SessionId, SessionSettings, SessionSpec, trial_seed,
 };
@@ -120,12 +120,7 @@ impl Sessions {
             .map_err(|e| SessionError::Setup(e.to_string()))?;
         let robot = self
             .factory
-            .build(
-                backend,
-                settings.driver.as_deref(),
-                &scene,
-                trial_seed(record.seed, 1),
-            )
+            .build(backend, &settings, &scene, trial_seed(record.seed, 1))
             .map_err(|e| SessionError::Setup(e.to_string()))?;
         let committed = self.store.trial_count(&record.id)?;
         let parts = SessionParts {
@@ -228,6 +223,12 @@ impl Sessions {
             }
             (Backend::Sim, None) => {}
         }
+        if spec.backend == Backend::Remote && spec.settings.limits != ArmLimits::Simulator {
+            return Err(SessionError::Invalid(
+                "limits: a remote robot is held to the limits its driver declares in its hello"
+                    .into(),
+            ));
+        }
         let scene = self.scene(&spec.scene)?;
         let skill = self.skill(&scene, &spec.settings).map_err(|e| match e {
             SessionError::Invalid(m) if spec.settings.demonstration.is_none() => {
@@ -239,7 +240,7 @@ impl Sessions {
             .factory
             .build(
                 spec.backend,
-                spec.settings.driver.as_deref(),
+                &spec.settings,
                 &scene,
                 trial_seed(spec.seed, 1),
             )

@@ -3,7 +3,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::error::SessionError;
-use super::robot_factory::Backend;
+use super::robot_factory::{ArmLimits, Backend};
 
 crate::lab::id::typed_id!(
     /// A session's id: 1 to 64 characters from `[A-Za-z0-9_-]`.
@@ -71,6 +71,10 @@ pub struct SessionSettings {
     /// Absent in sessions stored before the remote backend existed.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub driver: Option<String>,
+    /// The limits a `sim` session's arm is timed to (a `remote` robot's are its driver's).
+    /// Absent in sessions stored before the option existed, and when the simulator's own.
+    #[serde(default, skip_serializing_if = "ArmLimits::is_simulator")]
+    pub limits: ArmLimits,
 }
 
 /// A new session: a scene, a backend, a seed and the learner's settings.

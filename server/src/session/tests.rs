@@ -20,7 +20,7 @@ impl RobotFactory for DummyFactory {
     fn build(
         &self,
         _backend: Backend,
-        _driver: Option<&str>,
+        _settings: &SessionSettings,
         scene: &Scene,
         seed: u64,
     ) -> Result<Box<dyn Robot>, RobotError> {
@@ -67,6 +67,7 @@ fn spec(scene: &str) -> SessionSpec {
             use_demonstrations: true,
             demonstration: None,
             driver: None,
+            limits: ArmLimits::Simulator,
         },
     }
 }

@@ -216,7 +216,8 @@ export function sessionPage(root: HTMLElement, id: string): Page {
 
   const showSession = (s: SessionOut) => {
     session = s;
-    facts.textContent = `Scene ${s.scene} · seed ${s.seed} · backend ${s.backend} · ${s.trials} trials · ` +
+    facts.textContent = `Scene ${s.scene} · seed ${s.seed} · backend ${s.backend} · ` +
+      `arm limits ${s.limits === "real" ? "the real PA-10's" : s.limits === "simulator" ? "the simulator's" : "the driver's"} · ${s.trials} trials · ` +
       `demonstrated grasps ${s.use_demonstrations ? "on" : "off"} · ` +
       `reach skill ${s.demonstration ? `from demonstration ${s.demonstration.slice(0, 8)}` : "from the scene's demonstration"} · ` +
       `oracle ${s.oracle ? `${fmt(s.oracle.mean)} ± ${fmt(s.oracle.std)}` : "not measured"} · learner ${s.learner_id.slice(0, 8)}`;

@@ -86,8 +86,9 @@ function newSessionForm(): HTMLElement {
   const preview = h("div", { class: "preview-slot" }, h("p", { class: "hint" }, "Loading the scenes…"));
   const seed = h("input", { type: "number", min: 0, step: 1, value: 1, "data-testid": "new-session-seed", required: true });
   const demos = h("input", { type: "checkbox", checked: true, "data-testid": "new-session-use-demos" });
-  const sigma = h("input", { type: "number", min: 0, step: "any", placeholder: "0.75", "data-testid": "new-session-sigma-a" });
-  const noise = h("input", { type: "number", min: 0, step: "any", placeholder: "0.1", "data-testid": "new-session-noise" });
+  const realLimits = h("input", { type: "checkbox", "data-testid": "new-session-real-limits" });
+  const sigma = h("input", { type: "number", min: 0, step: "any", placeholder: "0.5", "data-testid": "new-session-sigma-a" });
+  const noise = h("input", { type: "number", min: 0, step: "any", placeholder: "0.2", "data-testid": "new-session-noise" });
   const widths = h("input", { type: "text", value: "fit", "data-testid": "new-session-widths", spellcheck: "false" });
   const skill = h("select", { "data-testid": "new-session-demonstration" },
     h("option", { value: "" }, "The scene's own demonstration"));
@@ -128,6 +129,8 @@ function newSessionForm(): HTMLElement {
     preview,
     field("Seed", seed, "Object placements and sensor noise; 0 to 2^63 − 1."),
     h("label", { class: "check" }, demos, " Use the scene's demonstrated grasps as prior data"),
+    h("label", { class: "check" }, realLimits,
+      " Hold the simulated arm to the real PA-10's speed limits (reaches slowed as the lab's arm would run them)"),
     h("fieldset", {}, h("legend", {}, "Learner (empty = default)"),
       field("σ_a (prior std of the reward)", sigma),
       field("Noise σ_s", noise),
@@ -175,6 +178,7 @@ function newSessionForm(): HTMLElement {
         scene: scene.value,
         seed: Number(seed.value || 1),
         use_demonstrations: demos.checked,
+        limits: realLimits.checked ? "real" : undefined,
         learner: Object.keys(learner).length ? learner : undefined,
         demonstration,
       };
