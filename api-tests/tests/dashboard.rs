@@ -137,6 +137,11 @@ fn a_user_creates_a_session_runs_and_inspects_trials_uploads_grasps_and_stops_a_
         "input[type=checkbox][data-testid=new-session-use-demos]",
         true,
     );
+    // The simulated arm held to the real PA-10's speeds, as a lab rehearsing its arm would ask.
+    b.set_checked(
+        "input[type=checkbox][data-testid=new-session-real-limits]",
+        true,
+    );
     // The session reaches with a demonstration motion uploaded from the form.
     let motion =
         Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenes/demonstrations/reach-to-grasp.csv");
@@ -164,6 +169,15 @@ fn a_user_creates_a_session_runs_and_inspects_trials_uploads_grasps_and_stops_a_
         (&json!(SCENE), &json!(1), &json!(true), &json!(0)),
         "{session}"
     );
+    assert_eq!(session["limits"], "real", "{session}");
+    b.wait_until("the session's facts to name its arm limits", WAIT, |b| {
+        let facts = b.text("p.facts").unwrap_or_default();
+        if facts.contains("arm limits the real PA-10's") {
+            Ok(())
+        } else {
+            Err(facts)
+        }
+    });
     let learner = session["learner_id"].as_str().unwrap().to_owned();
     let (_, demos) = s.get("/api/demonstrations");
     let demos = demos.as_array().expect("a list").clone();

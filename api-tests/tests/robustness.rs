@@ -82,7 +82,7 @@ fn refused(s: &Server, b: &Bad) -> Result<Answer, String> {
         return Err(format!("not JSON ({}): {what}", a.content_type));
     }
     let message = a.body["message"].as_str().unwrap_or_default();
-    if !(a.body["error"].as_str().is_some_and(|c| !c.is_empty()) && !message.is_empty()) {
+    if a.body["error"].as_str().is_none_or(str::is_empty) || message.is_empty() {
         return Err(format!("no error body: {what}"));
     }
     for name in b.names {

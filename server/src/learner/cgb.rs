@@ -410,7 +410,6 @@ mod tests {
         // With the default budget the same data converge: the leader is a confirmed maximum,
         // and `converged` is the paper's criterion over the maxima found (the lone sample at
         // 0.5 has a maximum of the merit on either side; the search may find both).
-        let mut p = p;
         p.search = crate::learner::SearchParams::default();
         let l = Learner::with_observations(b, p, l.observations().to_vec()).unwrap();
         let s = l.ask();

@@ -382,7 +382,7 @@ impl Gp {
         // Kernel vectors of the chunk's points, one column per point.
         let kx = self.kernel_from_squared(&sq);
         // The one O(N²) part: β = A k for every point, as one matrix product.
-        let beta = &self.precision.view() * &kx;
+        let beta = self.precision.view() * &kx;
         let alpha = self.alpha.as_slice();
         let (mut wm, mut wv) = (vec![0.0; n], vec![0.0; n]);
         (0..b)
@@ -517,12 +517,12 @@ impl Gp {
             self.signal_var * crate::numeric::exp_nonpositive(-0.5 * r.row(j).norm_squared())
         });
         let precision = self.precision.view();
-        let beta = &precision * &k;
+        let beta = precision * &k;
         let mut jac = r.clone();
         for j in 0..n {
             jac.row_mut(j).scale_mut(k[j]);
         }
-        let a_jac = &precision * &jac;
+        let a_jac = precision * &jac;
         let jt_a_j = jac.tr_mul(&a_jac);
         // Σ w_j (r_j r_jᵀ − I) = Rᵀ diag(w) R − (Σ w) I for the weights w = α∘k and β∘k.
         let weighted = |w: &DVector<f64>| {

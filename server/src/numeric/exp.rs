@@ -11,7 +11,7 @@
 const ROUND: f64 = 6_755_399_441_055_744.0;
 const LOG2_E: f64 = std::f64::consts::LOG2_E;
 /// ln 2 split into a head with trailing zero bits (so n · LN2_HI is exact) and the rest.
-const LN2_HI: f64 = 6.931_471_803_691_238_2e-1;
+const LN2_HI: f64 = 6.931_471_803_691_238e-1;
 const LN2_LO: f64 = 1.908_214_929_270_587_7e-10;
 /// Below this the result is flushed to 0.
 const LOWEST: f64 = -708.0;

@@ -124,18 +124,18 @@ pub fn joint_path(
                 position_error: sample.position_error,
             });
         }
-        if let Some((joint, jump)) = largest_step(&q, &sample.q) {
-            if jump > ik.max_sample_jump {
-                let from = chain.base_from_hand(&q);
-                sample = continued(chain, &from, &target, &q, &bounded, tolerance, index)?.ok_or(
-                    PathError::BranchJump {
-                        sample: index,
-                        joint,
-                        jump,
-                        limit: ik.max_sample_jump,
-                    },
-                )?;
-            }
+        if let Some((joint, jump)) = largest_step(&q, &sample.q)
+            && jump > ik.max_sample_jump
+        {
+            let from = chain.base_from_hand(&q);
+            sample = continued(chain, &from, &target, &q, &bounded, tolerance, index)?.ok_or(
+                PathError::BranchJump {
+                    sample: index,
+                    joint,
+                    jump,
+                    limit: ik.max_sample_jump,
+                },
+            )?;
         }
         max_residual = max_residual.max(sample.position_error);
         q = sample.q;

@@ -255,7 +255,9 @@ pub(crate) fn deserialize_pose<'de, D: serde::Deserializer<'de>>(
     let p = Pose::deserialize(deserializer)?;
     let [w, x, y, z] = p.orientation;
     let q = nalgebra::Quaternion::new(w, x, y, z);
-    if !(q.norm() > 1e-9) || p.position.iter().any(|v| !v.is_finite()) {
+    // A NaN or infinite component makes the norm NaN or infinite: refused with the rest.
+    let norm = q.norm();
+    if !norm.is_finite() || norm <= 1e-9 || p.position.iter().any(|v| !v.is_finite()) {
         return Err(serde::de::Error::custom(
             "a pose needs a finite position and a non-zero orientation quaternion",
         ));

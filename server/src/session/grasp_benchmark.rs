@@ -684,8 +684,7 @@ pub fn draw_figure12<DB: DrawingBackend>(
     // The key goes beside the plot: inside it would hide the curves' ends.
     let width = area.dim_in_pixel().0;
     let (plot, key) = area.split_horizontally(width.saturating_sub(KEY_WIDTH));
-    // Label, colour, line width and dash (length, gap) of each key entry.
-    let mut entries: Vec<(String, RGBColor, u32, Option<(i32, i32)>)> = Vec::new();
+    let mut entries: Vec<KeyEntry> = Vec::new();
     let curves: Vec<Curves> = result.objects.iter().map(ObjectResult::curves).collect();
     let horizon = curves
         .iter()
@@ -835,6 +834,9 @@ pub const FIGURE_SIZE: (u32, u32) = (1260, 620);
 /// Width of the key beside Figure 12's plot, pixels.
 const KEY_WIDTH: u32 = 330;
 
+/// A key entry of Figure 12: label, colour, line width and dash (length, gap).
+type KeyEntry = (String, RGBColor, u32, Option<(i32, i32)>);
+
 /// Writes `grasp-bench.md`, `trials.csv`, `figure12.png` and `figure12.svg` into `out_dir`
 /// (created if missing) and returns their paths.
 ///
@@ -895,7 +897,7 @@ mod tests {
             aborted: false,
             clutter_contacts: contacts,
             clutter_objects: Vec::new(),
-            reverse_check_hit: Some(n % 2 == 0),
+            reverse_check_hit: Some(n.is_multiple_of(2)),
             pose_support: 1.0,
             observation_seq: n.into(),
             timings: Timings {

@@ -613,10 +613,10 @@ impl GraspSession {
         drop(awaiting);
         self.reward_entered.notify_all();
         tracing::info!(session = %self.id, n, reward, "operator's reward entered");
-        if let Some(recording) = &self.recording {
-            if let Err(e) = recording.log_entered_reward(n, reward) {
-                tracing::warn!(session = %self.id, n, "recording the entered reward: {e}");
-            }
+        if let Some(recording) = &self.recording
+            && let Err(e) = recording.log_entered_reward(n, reward)
+        {
+            tracing::warn!(session = %self.id, n, "recording the entered reward: {e}");
         }
         self.emit(SessionEvent::TrialFinished {
             session: self.id.to_string(),

@@ -100,6 +100,9 @@ impl GrpcLease {
     }
 }
 
+/// The sinks a recording logs to.
+pub(super) type Sinks = Vec<Box<dyn LogSink>>;
+
 impl Drop for GrpcLease {
     fn drop(&mut self) {
         self.live_servers.fetch_sub(1, Ordering::SeqCst);
@@ -127,8 +130,8 @@ impl RecordingSinks {
         &self,
         path: &Path,
         session: &str,
-    ) -> anyhow::Result<(Vec<Box<dyn LogSink>>, Option<GrpcLease>)> {
-        let mut sinks: Vec<Box<dyn LogSink>> = vec![Box::new(FileSink::new(path)?)];
+    ) -> anyhow::Result<(Sinks, Option<GrpcLease>)> {
+        let mut sinks: Sinks = vec![Box::new(FileSink::new(path)?)];
         let mut lease = None;
         if let Some(options) = &self.grpc {
             match self.serve(options) {

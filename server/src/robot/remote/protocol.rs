@@ -364,10 +364,10 @@ mod operator_reward {
 
     pub fn serialize<S: Serializer>(o: &TrialOutcome, s: S) -> Result<S::Ok, S::Error> {
         let mut value = serde_json::to_value(o).map_err(serde::ser::Error::custom)?;
-        if let Some(fields) = value.as_object_mut() {
-            if fields.remove("awaits_operator").is_some() {
-                fields.insert("reward".into(), serde_json::Value::Null);
-            }
+        if let Some(fields) = value.as_object_mut()
+            && fields.remove("awaits_operator").is_some()
+        {
+            fields.insert("reward".into(), serde_json::Value::Null);
         }
         value.serialize(s)
     }
