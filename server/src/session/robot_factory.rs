@@ -48,7 +48,7 @@ pub enum ArmLimits {
     #[default]
     Simulator,
     /// The real PA-10's ([`SafetyParams::default`]: the URDF speeds, 20 rad/s²): every reach
-    /// is slowed to them as a real arm's would be (`server/docs/driver-protocol.md`, "Timing"),
+    /// is slowed to them as a real arm's would be (`server/docs/driver-protocol.md`, "Safety"),
     /// about 2.5 × the reach time on the box and the can and 7 × on the paddle, to rehearse on
     /// the simulator what the lab's arm will do.
     Real,
