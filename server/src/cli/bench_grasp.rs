@@ -61,7 +61,7 @@ pub struct GraspBenchArgs {
     /// Directory of the shipped scenes (default: the repository's scenes/).
     #[arg(long)]
     pub scenes_dir: Option<PathBuf>,
-    /// σ_a of every session's learner (default: the sessions', 0.5).
+    /// σ_a of every session's learner (default: the sessions', 0.2).
     #[arg(long)]
     pub signal_std: Option<f64>,
     /// σ_s of every session's learner (default: the sessions', 0.2).

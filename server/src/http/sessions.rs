@@ -33,7 +33,7 @@ const SEND_TIMEOUT: Duration = Duration::from_secs(5);
 #[derive(Debug, Default, Deserialize, Serialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct SessionLearnerIn {
-    /// Prior standard deviation σ_a of the reward, in [1e-6, 1e6] (default 0.5 in sessions,
+    /// Prior standard deviation σ_a of the reward, in [1e-6, 1e6] (default 0.2 in sessions,
     /// below the paper's 0.75: see the README's "bench grasp").
     #[schema(minimum = 1e-6, maximum = 1e6)]
     pub signal_std: Option<f64>,

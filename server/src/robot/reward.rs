@@ -28,7 +28,7 @@
 //! the grasping task set to be within the range 0 to 1", and Figure 12's curves climb above that
 //! line), and without the allowance the watering can's most stable grasps earned 0.77 on
 //! average, level with σ_a, so its sessions kept exploring to the end. (Sessions now run with
-//! σ_a = 0.5 unless they set it, which firm grasps beat by more.) The allowance is
+//! σ_a = 0.2 unless they set it, which firm grasps beat by more.) The allowance is
 //! monotone in m: it reorders no two grasps (`server/docs/landscapes/` measures both).
 
 use serde::{Deserialize, Serialize};

@@ -506,7 +506,7 @@ fn percent(v: Option<f64>) -> String {
 }
 
 impl BenchmarkResult {
-    /// The runs' learner settings, `σ_a 0.5, σ_s 0.2` (each distinct pair once).
+    /// The runs' learner settings, `σ_a 0.2, σ_s 0.2` (each distinct pair once).
     fn learner_settings(&self) -> String {
         let mut pairs: Vec<(f64, f64)> = self
             .objects

@@ -29,12 +29,15 @@ fn not_found_run(id: String) -> SessionError {
 
 /// σ_a of a session's learner unless the session sets it. Section 2.6 calls σ_a the policy's
 /// learning rate and chose 0.75 for its robot; a session's learner meets the whole grasp space
-/// of a scene (bounds with room around the demonstrations) and 40–55 trials, in which 0.75
-/// never left the exploration: in `bench grasp` (3 runs per object, with σ_s below) the last
-/// 10 trials scored 0.58 / 0.87 / 0.88 (paddle, can, box), against 0.52 / 0.69 / 0.74 with
-/// σ_a 0.75 and σ_s 0.1 and the widths refitted alike, and 0.54 / 0.66 / 0.57 with the paper's
-/// settings throughout (the README's "bench grasp").
-pub const SESSION_SIGNAL_STD: f64 = 0.5;
+/// of a scene (bounds with room around the demonstrations) and 40–55 trials. With 0.5 the
+/// paddle's learners never left the exploration: they kept trying the flanks of the good handle
+/// grasps, where the GP's mean rises above 1 and σ is still 0.15–0.3, and ended at 41–104 % of
+/// the paddle's oracle (seeds 1–9 of `bench grasp --objects paddle`, 6 of 9 below 70 %). With
+/// 0.2 a known good grasp outbids every unexplored one (merit 0.2), and the same nine runs end
+/// at 88–102 %, the can's and the box's six each at 82–98 % and 85–95 % (77–97 % and 82–99 % with
+/// 0.5). 0.3 and 0.25 fell in between, 0.15 stopped short; the README's "bench grasp" has the
+/// table.
+pub const SESSION_SIGNAL_STD: f64 = 0.2;
 /// σ_s of a session's learner unless the session sets it. A grasp at the edge of a good region
 /// lifts in some placements and not in others (rewards 0 or 0.8–1.0 for the same grasp), so a
 /// trial's reward scatters by far more than the 0.1 of the learner's default; with 0.1 the GP

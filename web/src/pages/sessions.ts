@@ -87,7 +87,7 @@ function newSessionForm(): HTMLElement {
   const seed = h("input", { type: "number", min: 0, step: 1, value: 1, "data-testid": "new-session-seed", required: true });
   const demos = h("input", { type: "checkbox", checked: true, "data-testid": "new-session-use-demos" });
   const realLimits = h("input", { type: "checkbox", "data-testid": "new-session-real-limits" });
-  const sigma = h("input", { type: "number", min: 0, step: "any", placeholder: "0.5", "data-testid": "new-session-sigma-a" });
+  const sigma = h("input", { type: "number", min: 0, step: "any", placeholder: "0.2", "data-testid": "new-session-sigma-a" });
   const noise = h("input", { type: "number", min: 0, step: "any", placeholder: "0.2", "data-testid": "new-session-noise" });
   const widths = h("input", { type: "text", value: "fit", "data-testid": "new-session-widths", spellcheck: "false" });
   const skill = h("select", { "data-testid": "new-session-demonstration" },
