@@ -48,7 +48,7 @@ pub const SESSION_NOISE_STD: f64 = 0.2;
 /// Overrides of the session learner's GP; unset fields take the defaults below.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct LearnerOptions {
-    /// σ_a (default [`SESSION_SIGNAL_STD`], 0.5).
+    /// σ_a (default [`SESSION_SIGNAL_STD`], 0.2).
     pub signal_std: Option<f64>,
     /// σ_s (default [`SESSION_NOISE_STD`], 0.2).
     pub noise_std: Option<f64>,
