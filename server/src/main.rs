@@ -247,8 +247,7 @@ fn serve(
         .collect::<anyhow::Result<Vec<_>>>()?;
     let store = Store::open(&data_dir)
         .with_context(|| format!("opening the database in {}", data_dir.display()))?;
-    let scenes_dir = scenes_dir
-        .unwrap_or_else(|| std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenes"));
+    let scenes_dir = SceneLibrary::dir_or_shipped(scenes_dir);
     let state = AppState::load_with_sinks(
         Arc::new(store),
         SceneLibrary::new(scenes_dir, Some(&data_dir))

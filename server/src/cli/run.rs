@@ -71,21 +71,7 @@ pub fn open_sessions_with_sinks(
     let learners = Arc::new(
         Learners::load(store.clone()).map_err(|e| anyhow::anyhow!("loading learners: {e}"))?,
     );
-    let scenes_dir = scenes_dir.unwrap_or_else(|| {
-        let shipped = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../scenes");
-        if let Some(here) = std::env::current_dir()
-            .ok()
-            .and_then(|cwd| other_scenes_dir(&cwd, &shipped))
-        {
-            tracing::warn!(
-                "reading the scenes of the tree this binary was built in, {}, not {}: pass \
-                 --scenes-dir to run on those",
-                shipped.display(),
-                here.display()
-            );
-        }
-        shipped
-    });
+    let scenes_dir = SceneLibrary::dir_or_shipped(scenes_dir);
     let demonstrations = Arc::new(
         Demonstrations::load(store.clone())
             .map_err(|e| anyhow::anyhow!("loading demonstrations: {e}"))?,
@@ -201,39 +187,4 @@ fn summary(trials: &[TrialRecord]) -> String {
         contact * 100.0,
         reverse * 100.0,
     )
-}
-
-/// `cwd`'s `scenes/` when it is another directory than `shipped`, the scenes a binary built
-/// elsewhere reads by default: a measurement run from one checkout with a binary built in
-/// another would otherwise use the other checkout's scenes and demonstrated grasps unawares.
-fn other_scenes_dir(cwd: &std::path::Path, shipped: &std::path::Path) -> Option<PathBuf> {
-    let here = cwd.join("scenes").canonicalize().ok()?;
-    match shipped.canonicalize() {
-        Ok(shipped) if shipped == here => None,
-        _ => Some(here),
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn a_scenes_directory_beside_the_caller_that_is_not_the_built_ones_is_named() {
-        let shipped = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../scenes");
-        let repo = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..");
-        // Run from the repository the binary was built in: nothing to say.
-        assert_eq!(other_scenes_dir(&repo, &shipped), None);
-        // Run where there is no scenes/: nothing to say.
-        let other = std::env::temp_dir().join(format!("grasplab-other-{}", std::process::id()));
-        std::fs::create_dir_all(&other).unwrap();
-        let without = other_scenes_dir(&other, &shipped);
-        // Run from another checkout: its scenes/ is named.
-        std::fs::create_dir_all(other.join("scenes")).unwrap();
-        let expected = other.join("scenes").canonicalize().unwrap();
-        let named = other_scenes_dir(&other, &shipped);
-        std::fs::remove_dir_all(&other).unwrap();
-        assert_eq!(without, None);
-        assert_eq!(named, Some(expected));
-    }
 }

@@ -22,7 +22,7 @@ pub fn test_app() -> (Router, Arc<Store>) {
 
 /// The app on an in-memory store with the shipped scenes and `data` as the uploads' directory.
 pub fn test_app_with_data(data: &Path) -> (Router, Arc<Store>) {
-    let builtin = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenes");
+    let builtin = SceneLibrary::shipped_dir();
     app_with_scenes(SceneLibrary::new(builtin, Some(data)))
 }
 

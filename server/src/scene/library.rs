@@ -119,10 +119,34 @@ impl SceneLibrary {
 
     /// The library of the repository this crate was built from (`scenes/` beside `server/`).
     pub fn shipped() -> Self {
-        Self::new(
-            Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenes"),
-            None,
-        )
+        Self::new(Self::shipped_dir(), None)
+    }
+
+    /// The shipped scenes' directory: `scenes/` of the tree this crate was built in.
+    pub fn shipped_dir() -> PathBuf {
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenes")
+    }
+
+    /// `chosen`, else [`SceneLibrary::shipped_dir`] — the default of every command's
+    /// `--scenes-dir`. Run from a checkout whose `scenes/` is another directory (a binary built
+    /// in one tree measuring in another), the default would read the build tree's scenes and
+    /// demonstrated grasps unawares, so it says which it reads.
+    pub fn dir_or_shipped(chosen: Option<PathBuf>) -> PathBuf {
+        chosen.unwrap_or_else(|| {
+            let shipped = Self::shipped_dir();
+            if let Some(here) = std::env::current_dir()
+                .ok()
+                .and_then(|cwd| other_scenes_dir(&cwd, &shipped))
+            {
+                tracing::warn!(
+                    "reading the scenes of the tree this binary was built in, {}, not {}: pass \
+                     --scenes-dir to run on those",
+                    shipped.display(),
+                    here.display()
+                );
+            }
+            shipped
+        })
     }
 
     /// The repository's directory of the shipped scenes' landscape reports
@@ -274,9 +298,37 @@ impl SceneLibrary {
     }
 }
 
+/// `cwd`'s `scenes/` when it is another directory than `shipped`.
+fn other_scenes_dir(cwd: &Path, shipped: &Path) -> Option<PathBuf> {
+    let here = cwd.join("scenes").canonicalize().ok()?;
+    match shipped.canonicalize() {
+        Ok(shipped) if shipped == here => None,
+        _ => Some(here),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_scenes_directory_beside_the_caller_that_is_not_the_built_ones_is_named() {
+        let shipped = SceneLibrary::shipped_dir();
+        let repo = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+        // Run from the repository the binary was built in: nothing to say.
+        assert_eq!(other_scenes_dir(&repo, &shipped), None);
+        // Run where there is no scenes/: nothing to say.
+        let other = std::env::temp_dir().join(format!("grasplab-other-{}", std::process::id()));
+        std::fs::create_dir_all(&other).unwrap();
+        let without = other_scenes_dir(&other, &shipped);
+        // Run from another checkout: its scenes/ is named.
+        std::fs::create_dir_all(other.join("scenes")).unwrap();
+        let expected = other.join("scenes").canonicalize().unwrap();
+        let named = other_scenes_dir(&other, &shipped);
+        std::fs::remove_dir_all(&other).unwrap();
+        assert_eq!(without, None);
+        assert_eq!(named, Some(expected));
+    }
 
     const SHIPPED: [&str; 6] = [
         "paddle",

@@ -17,9 +17,7 @@ pub fn load_scene(
     scenes_dir: &Option<PathBuf>,
     data_dir: &Option<PathBuf>,
 ) -> anyhow::Result<Scene> {
-    let dir = scenes_dir
-        .clone()
-        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../scenes"));
+    let dir = SceneLibrary::dir_or_shipped(scenes_dir.clone());
     let library = SceneLibrary::new(dir, data_dir.as_deref());
     let name = SceneName::new(name).map_err(|e| anyhow::anyhow!("scene name: {e}"))?;
     Ok(library

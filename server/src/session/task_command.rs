@@ -19,7 +19,7 @@ use super::single_trial::load_scene;
 use super::trial_batch::{
     BatchResources, BatchSetup, ClutterRates, PressFigures, TrialJob, TrialSummary, run_batch,
 };
-use crate::scene::{Scene, parse_demonstrated_grasps};
+use crate::scene::{Scene, SceneLibrary, parse_demonstrated_grasps};
 
 /// `a,b`: two grasp dimension names (`x`, `y`, `z`, `rx`, `ry`, `rz`).
 pub fn parse_dims(text: &str) -> Result<[usize; 2], String> {
@@ -251,10 +251,7 @@ pub fn demonstrated_grasps(args: &DemonstratedGraspsArgs) -> anyhow::Result<Stri
     let scene = loaded.scene();
     let space = scene.grasp_space();
     let object = scene.target().name().to_owned();
-    let scenes_dir = args
-        .scenes_dir
-        .clone()
-        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../scenes"));
+    let scenes_dir = SceneLibrary::dir_or_shipped(args.scenes_dir.clone());
     let sites_path = args
         .sites
         .clone()
