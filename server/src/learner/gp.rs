@@ -10,11 +10,14 @@
 //! many points at once as one matrix product.
 
 use super::square::Square;
+use crate::numeric::simd;
 use nalgebra::{DMatrix, DMatrixView, DVector};
 use rayon::prelude::*;
 
 /// Number of probe points handled by one parallel task.
 const PROBE_CHUNK: usize = 64;
+/// Points × stored inputs from which a batch of probes is divided over the threads.
+const PARALLEL_WORK: usize = 2000;
 /// Points per parallel task of [`Gp::predict_scaled`]: a plot has thousands, and each task's
 /// products repack L⁻¹, so its tasks are larger than the search's.
 const PREDICT_CHUNK: usize = 512;
@@ -319,18 +322,36 @@ impl Gp {
     /// Like [`Gp::probe`], with each point's squared distances to the stored inputs (in the
     /// order of [`Gp::scaled_inputs`]'s columns), which the mode search's step bound reads.
     pub(crate) fn probe_with_distances(&self, zs: &[DVector<f64>]) -> Vec<(Probe, Vec<f64>)> {
-        // A batch of one chunk runs on the calling thread: handing it to the pool costs more
-        // than a small product, and the search's late rounds are mostly that small.
-        if zs.len() <= PROBE_CHUNK {
-            return self.probe_chunk(zs);
+        let n = self.len();
+        // Each chunk of PROBE_CHUNK points is rounded as its one product with the precision
+        // matrix was before the chunks were split further (`simd::Rounding`): how a round is
+        // divided over the threads changes no result. A small batch stays on the calling
+        // thread, where handing it to the pool would cost more than it saves, and so does
+        // every batch without the FMA kernels (nalgebra's product decides its own rounding).
+        let split = simd::has_fma() && zs.len() * n >= PARALLEL_WORK;
+        let parts = if split {
+            rayon::current_num_threads()
+        } else {
+            1
+        };
+        let mut pieces = Vec::new();
+        for chunk in zs.chunks(PROBE_CHUNK) {
+            let rounding = simd::Rounding::of_nalgebra(n, n, chunk.len());
+            let per_part = chunk.len().div_ceil(parts.min(chunk.len()));
+            pieces.extend(chunk.chunks(per_part).map(|piece| (piece, rounding)));
         }
-        zs.par_chunks(PROBE_CHUNK)
-            .flat_map_iter(|chunk| self.probe_chunk(chunk))
+        if let [(piece, rounding)] = pieces[..] {
+            return self.probe_chunk(piece, rounding);
+        }
+        pieces
+            .into_par_iter()
+            .flat_map_iter(|(piece, rounding)| self.probe_chunk(piece, rounding))
             .collect()
     }
 
     /// Squared distances of the chunk's points to the stored inputs, N × B (one column per
     /// point), summed over the coordinates in order so that every caller sees the same values.
+    #[inline(always)]
     fn squared_distances(&self, zs: &[DVector<f64>]) -> DMatrix<f64> {
         let n = self.len();
         let mut sq = DMatrix::zeros(n, zs.len());
@@ -354,13 +375,42 @@ impl Gp {
     }
 
     /// Kernel values σ_a² exp(−½ ρ²) from squared distances.
+    #[inline(always)]
     fn kernel_from_squared(&self, sq: &DMatrix<f64>) -> DMatrix<f64> {
         let mut k = DMatrix::zeros(sq.nrows(), sq.ncols());
         crate::numeric::kernel_values(sq.as_slice(), self.signal_var, k.as_mut_slice());
         k
     }
 
-    fn probe_chunk(&self, zs: &[DVector<f64>]) -> Vec<(Probe, Vec<f64>)> {
+    /// One chunk's probes, compiled for AVX2 and FMA where the CPU has them (the same results
+    /// as the baseline build, see [`crate::numeric::simd`]).
+    fn probe_chunk(&self, zs: &[DVector<f64>], rounding: simd::Rounding) -> Vec<(Probe, Vec<f64>)> {
+        struct Chunk<'a> {
+            gp: &'a Gp,
+            zs: &'a [DVector<f64>],
+            rounding: simd::Rounding,
+        }
+        impl simd::Vectorizable for Chunk<'_> {
+            type Output = Vec<(Probe, Vec<f64>)>;
+            #[inline(always)]
+            fn run(self, fma: Option<simd::Fma>) -> Self::Output {
+                self.gp.probe_chunk_with(fma, self.zs, self.rounding)
+            }
+        }
+        simd::vectorized(Chunk {
+            gp: self,
+            zs,
+            rounding,
+        })
+    }
+
+    #[inline(always)]
+    fn probe_chunk_with(
+        &self,
+        fma: Option<simd::Fma>,
+        zs: &[DVector<f64>],
+        rounding: simd::Rounding,
+    ) -> Vec<(Probe, Vec<f64>)> {
         let n = self.len();
         let d = self.dim();
         if n == 0 {
@@ -382,35 +432,39 @@ impl Gp {
         // Kernel vectors of the chunk's points, one column per point.
         let kx = self.kernel_from_squared(&sq);
         // The one O(N²) part: β = A k for every point, as one matrix product.
-        let beta = self.precision.view() * &kx;
+        let beta = simd::mat_mul(fma, self.precision.columns(), &kx, rounding);
         let alpha = self.alpha.as_slice();
         let (mut wm, mut wv) = (vec![0.0; n], vec![0.0; n]);
-        (0..b)
-            .map(|s| {
-                let z = &zs[s];
-                let k = &kx.as_slice()[s * n..(s + 1) * n];
-                let bt = &beta.as_slice()[s * n..(s + 1) * n];
-                // μ = Σ α_j k_j and kᵀβ = Σ β_j k_j; the same weights give the gradients, since
-                // ∂k_j/∂z = k_j (z_j − z): weight the stored inputs, subtract the point.
-                for j in 0..n {
-                    wm[j] = alpha[j] * k[j];
-                    wv[j] = bt[j] * k[j];
-                }
-                let mean = sum(&wm);
-                let kb = sum(&wv);
-                let var = (self.signal_var - kb).max(0.0);
-                let grad_mean = DVector::from_fn(d, |i, _| dot(&wm, &self.coords[i]) - z[i] * mean);
-                let grad_var =
-                    DVector::from_fn(d, |i, _| -2.0 * (dot(&wv, &self.coords[i]) - z[i] * kb));
-                let p = Probe {
-                    mean,
-                    var,
-                    grad_mean,
-                    grad_var,
-                };
-                (p, sq.as_slice()[s * n..(s + 1) * n].to_vec())
-            })
-            .collect()
+        // Plain loops rather than iterator adapters: a closure's body is not inlined into the
+        // AVX2 function the chunk runs in (see `numeric::simd`), so it would stay SSE2 code.
+        let mut out = Vec::with_capacity(b);
+        for (s, z) in zs.iter().enumerate() {
+            let k = &kx.as_slice()[s * n..(s + 1) * n];
+            let bt = &beta.as_slice()[s * n..(s + 1) * n];
+            // μ = Σ α_j k_j and kᵀβ = Σ β_j k_j; the same weights give the gradients, since
+            // ∂k_j/∂z = k_j (z_j − z): weight the stored inputs, subtract the point.
+            for j in 0..n {
+                wm[j] = alpha[j] * k[j];
+                wv[j] = bt[j] * k[j];
+            }
+            let mean = sum(&wm);
+            let kb = sum(&wv);
+            let var = (self.signal_var - kb).max(0.0);
+            let mut grad_mean = DVector::zeros(d);
+            let mut grad_var = DVector::zeros(d);
+            for i in 0..d {
+                grad_mean[i] = dot(&wm, &self.coords[i]) - z[i] * mean;
+                grad_var[i] = -2.0 * (dot(&wv, &self.coords[i]) - z[i] * kb);
+            }
+            let p = Probe {
+                mean,
+                var,
+                grad_mean,
+                grad_var,
+            };
+            out.push((p, sq.as_slice()[s * n..(s + 1) * n].to_vec()));
+        }
+        out
     }
 
     /// μ and σ² (no gradients) at many scaled points, for plots: σ² = σ_a² − ‖L⁻¹k‖², where
@@ -452,6 +506,7 @@ impl Gp {
 }
 
 /// Σ a_j b_j with four running sums, which the compiler keeps in vector registers.
+#[inline(always)]
 fn dot(a: &[f64], b: &[f64]) -> f64 {
     let mut acc = [0.0; 4];
     let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
@@ -470,6 +525,7 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
 }
 
 /// Σ a_j, as [`dot`] sums.
+#[inline(always)]
 fn sum(a: &[f64]) -> f64 {
     let mut acc = [0.0; 4];
     let c = a.chunks_exact(4);

@@ -35,7 +35,9 @@ use super::bounds::Bounds;
 use super::gp::{Curvature, Gp, Probe};
 use super::params::SearchParams;
 use super::step_bound::{mean_curvature_bound, std_curvature_bound};
+use crate::numeric::simd;
 use nalgebra::{DMatrix, DVector};
+use rayon::prelude::*;
 
 /// One local maximum of the merit, in input coordinates.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
@@ -272,6 +274,7 @@ impl<'a> Context<'a> {
     }
 
     /// Plans the next proposal of `a`, or marks it done.
+    #[inline(always)]
     fn propose(&self, a: &mut Ascent) {
         let p = self.params;
         let g = self.bx.project(&a.at.z, &a.at.grad);
@@ -297,11 +300,10 @@ impl<'a> Context<'a> {
         if a.at.sq_dist.len() != self.gp.len() {
             a.at.sq_dist = self.gp.squared_distances_to(&a.at.z);
         }
-        let rhos: Vec<f64> = a.at.sq_dist.iter().map(|q| q.sqrt()).collect();
         let u_mean = mean_curvature_bound(
             self.gp.signal_var(),
             self.gp.alpha().as_slice(),
-            &rhos,
+            &a.at.sq_dist,
             reach,
             self.rkhs_norm,
         );
@@ -507,11 +509,29 @@ pub fn find_maxima(
     loop {
         let mut active = Vec::new();
         let mut stationary = Vec::new();
-        for (i, a) in ascents.iter_mut().enumerate() {
+        // Each start's proposal (its step bound sums over the stored inputs) depends on that
+        // start alone: a round with enough of them plans them on every thread.
+        let running = ascents.iter().filter(|a| !a.done).count();
+        if running > 1 && running * gp.len() >= PARALLEL_WORK {
+            ascents
+                .par_iter_mut()
+                .with_min_len(PARALLEL_MIN_STARTS)
+                .for_each(|a| {
+                    simd::vectorized(Proposals {
+                        ctx: &ctx,
+                        ascents: std::slice::from_mut(a),
+                    })
+                });
+        } else {
+            simd::vectorized(Proposals {
+                ctx: &ctx,
+                ascents: &mut ascents,
+            });
+        }
+        for (i, a) in ascents.iter().enumerate() {
             if a.done {
                 continue;
             }
-            ctx.propose(a);
             if a.stationary {
                 stationary.push(i);
             } else if a.proposal.is_some() {
@@ -617,6 +637,31 @@ pub fn find_maxima(
         })
         .collect();
     (merge(gp, found, params.merge_radius), stats)
+}
+
+/// Running starts × stored inputs from which a round's proposals are planned on every thread.
+const PARALLEL_WORK: usize = 2000;
+/// The fewest starts one thread plans in a parallel round.
+const PARALLEL_MIN_STARTS: usize = 4;
+
+/// Plans the next proposal of every running start, compiled for AVX2 where the CPU has it (the
+/// step bound's sum over the stored inputs is most of the work; the results are the same).
+struct Proposals<'c, 'a> {
+    ctx: &'c Context<'a>,
+    ascents: &'c mut [Ascent],
+}
+
+impl simd::Vectorizable for Proposals<'_, '_> {
+    type Output = ();
+
+    #[inline(always)]
+    fn run(self, _: Option<simd::Fma>) {
+        for a in self.ascents.iter_mut() {
+            if !a.done {
+                self.ctx.propose(a);
+            }
+        }
+    }
 }
 
 /// Lets every running start that shares a `radius` cell with a start of higher merit (ties: the

@@ -36,6 +36,16 @@ impl Square {
         self.buf.view((0, 0), (self.n, self.n))
     }
 
+    /// The matrix as a column-major slice with its buffer's column stride.
+    pub fn columns(&self) -> crate::numeric::simd::ColMajor<'_> {
+        crate::numeric::simd::ColMajor {
+            data: self.buf.as_slice(),
+            rows: self.n,
+            cols: self.n,
+            stride: self.buf.nrows(),
+        }
+    }
+
     /// Adds a zero last row and column and returns the grown matrix for writing.
     pub fn grow(&mut self) -> DMatrixViewMut<'_, f64> {
         let cap = self.buf.nrows();

@@ -25,6 +25,7 @@
 use crate::numeric::exp_nonpositive;
 
 /// `max(1, s − 1) exp(−s/2)` for `s = ρ²`: the kernel curvature profile.
+#[inline(always)]
 fn curvature_profile(s: f64) -> f64 {
     // The vectorisable exponential is within a few ulp of the true one; the factor makes the
     // bound an upper bound of the exact profile all the same.
@@ -33,43 +34,50 @@ fn curvature_profile(s: f64) -> f64 {
 
 /// Upper bound on `|∂²k/∂t²| / σ_a²` of one kernel term, along any unit direction, over every
 /// point within `reach` of a point at distance `rho` from the term's centre.
+#[inline(always)]
 pub fn kernel_curvature_bound(rho: f64, reach: f64) -> f64 {
     // The profile falls on [0, 2], rises on [2, 3] and falls after 3: its supremum over
-    // [s_lo, s_hi] is at s_lo or at the local peak s = 3 clamped into the interval. The
-    // branches below give the same value as that maximum with one exponential where it can.
+    // [s_lo, s_hi] is at s_lo or at the local peak s = 3 clamped into the interval. Both are
+    // computed and the right one selected without branches, so that the sum over the stored
+    // inputs vectorises.
     let near = rho - reach;
-    if near <= 0.0 {
-        // s_lo = 0, where the profile takes its global maximum 1.
-        return 1.0;
-    }
     let s_lo = near * near;
     let at_lo = curvature_profile(s_lo);
-    if s_lo >= 3.0 {
-        return at_lo;
-    }
     let s_hi = (rho + reach).powi(2);
-    if s_hi <= 2.0 {
-        // [s_lo, s_hi] lies where the profile falls.
-        return at_lo;
-    }
-    at_lo.max(curvature_profile(s_hi.min(3.0)))
+    let at_hi = curvature_profile(s_hi.min(3.0));
+    // Past the peak, or where [s_lo, s_hi] lies where the profile falls: s_lo.
+    let at_lo_only = (s_lo >= 3.0) | (s_hi <= 2.0);
+    let bound = if at_lo_only { at_lo } else { at_lo.max(at_hi) };
+    // Within the reach of the centre, where the profile takes its global maximum 1.
+    if near <= 0.0 { 1.0 } else { bound }
 }
 
-/// Upper bound on |μ''| along any unit direction within `reach` of a point whose distances to
-/// the stored inputs are `rhos`, given the weights α and the RKHS norm ‖μ‖.
+/// Upper bound on |μ''| along any unit direction within `reach` of a point whose squared
+/// distances to the stored inputs are `sq_dist`, given the weights α and the RKHS norm ‖μ‖.
+#[inline(always)]
 pub fn mean_curvature_bound(
     signal_var: f64,
     alpha: &[f64],
-    rhos: &[f64],
+    sq_dist: &[f64],
     reach: f64,
     rkhs_norm: f64,
 ) -> f64 {
+    const BLOCK: usize = 64;
     let global = 3f64.sqrt() * signal_var.sqrt() * rkhs_norm;
-    // The terms are not negative: once their sum passes the global bound, that one wins.
+    // The terms are not negative, so their running sum never falls: once it passes the global
+    // bound, that one wins, and checking after each block of terms instead of each term
+    // changes nothing. The terms of a block are computed together (vectorised), then summed
+    // in order.
     let cap = global / signal_var;
     let mut local = 0.0;
-    for (a, &rho) in alpha.iter().zip(rhos) {
-        local += a.abs() * kernel_curvature_bound(rho, reach);
+    let mut terms = [0.0; BLOCK];
+    for (a, q) in alpha.chunks(BLOCK).zip(sq_dist.chunks(BLOCK)) {
+        for ((t, a), q) in terms.iter_mut().zip(a).zip(q) {
+            *t = a.abs() * kernel_curvature_bound(q.sqrt(), reach);
+        }
+        for t in &terms[..a.len()] {
+            local += t;
+        }
         if local > cap {
             return global;
         }
@@ -101,6 +109,69 @@ mod tests {
                 assert!(truth <= kernel_curvature_bound(rho, 0.0) + 1e-12);
                 // The paper's bound, valid in scaled coordinates.
                 assert!(truth <= (-rho * rho / 6.0).exp() + 1e-12);
+            }
+        }
+    }
+
+    /// The bound as first written, with a branch (and one exponential) per case.
+    fn kernel_curvature_bound_by_cases(rho: f64, reach: f64) -> f64 {
+        let near = rho - reach;
+        if near <= 0.0 {
+            return 1.0;
+        }
+        let s_lo = near * near;
+        let at_lo = curvature_profile(s_lo);
+        if s_lo >= 3.0 {
+            return at_lo;
+        }
+        let s_hi = (rho + reach).powi(2);
+        if s_hi <= 2.0 {
+            return at_lo;
+        }
+        at_lo.max(curvature_profile(s_hi.min(3.0)))
+    }
+
+    #[test]
+    fn the_branch_free_kernel_bound_equals_the_bound_by_cases() {
+        for i in 0..4000 {
+            let rho = i as f64 * 0.0013;
+            for reach in [0.0, 1e-3, 0.05, 0.3, 0.7, 1.2, 2.5] {
+                let (a, b) = (
+                    kernel_curvature_bound(rho, reach),
+                    kernel_curvature_bound_by_cases(rho, reach),
+                );
+                assert_eq!(a.to_bits(), b.to_bits(), "rho {rho}, reach {reach}");
+            }
+        }
+    }
+
+    #[test]
+    fn the_blocked_sum_equals_the_sum_with_a_check_per_term() {
+        let mut seed = 5u64;
+        let mut next = move || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for n in [1usize, 7, 64, 65, 200, 1000] {
+            for rkhs_norm in [1e-3, 0.05, 0.4, 3.0, 100.0] {
+                let alpha: Vec<f64> = (0..n).map(|_| 4.0 * next() - 2.0).collect();
+                let sq: Vec<f64> = (0..n).map(|_| 30.0 * next()).collect();
+                let (sv, reach): (f64, f64) = (0.5625, 0.2);
+                let global = 3f64.sqrt() * sv.sqrt() * rkhs_norm;
+                let mut local = 0.0;
+                let mut expected = None;
+                for (a, q) in alpha.iter().zip(&sq) {
+                    local += a.abs() * kernel_curvature_bound_by_cases(q.sqrt(), reach);
+                    if local > global / sv {
+                        expected = Some(global);
+                        break;
+                    }
+                }
+                let expected = expected.unwrap_or((local * sv).min(global));
+                let got = mean_curvature_bound(sv, &alpha, &sq, reach, rkhs_norm);
+                assert_eq!(got.to_bits(), expected.to_bits(), "n {n}, ‖μ‖ {rkhs_norm}");
             }
         }
     }

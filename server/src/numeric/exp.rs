@@ -46,6 +46,7 @@ pub fn exp_nonpositive(x: f64) -> f64 {
 }
 
 /// `out[j] = scale · e^(−½ q[j])` for squared distances `q[j] ≥ 0` (kernel values).
+#[inline]
 pub fn kernel_values(q: &[f64], scale: f64, out: &mut [f64]) {
     for (o, &v) in out.iter_mut().zip(q) {
         *o = scale * exp_nonpositive(-0.5 * v);

@@ -2,5 +2,6 @@
 //! detractor weights); like them, it depends on nothing of ours.
 
 mod exp;
+pub mod simd;
 
 pub use exp::{exp_nonpositive, kernel_values};
