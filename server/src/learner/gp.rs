@@ -14,10 +14,14 @@ use crate::numeric::simd;
 use nalgebra::{DMatrix, DMatrixView, DVector};
 use rayon::prelude::*;
 
-/// Number of probe points handled by one parallel task.
+/// Probe points whose products with the precision matrix are rounded alike: matrixmultiply's
+/// (fused) for a chunk of more than five, nalgebra's own below (see `simd::Rounding`). Once the
+/// size of a parallel task, kept so that every result stays what it was.
 const PROBE_CHUNK: usize = 64;
 /// Points × stored inputs from which a batch of probes is divided over the threads.
 const PARALLEL_WORK: usize = 2000;
+/// The fewest points per thread for a batch to be divided by points rather than by rows.
+const MIN_POINTS_PER_THREAD: usize = 4;
 /// Points per parallel task of [`Gp::predict_scaled`]: a plot has thousands, and each task's
 /// products repack L⁻¹, so its tasks are larger than the search's.
 const PREDICT_CHUNK: usize = 512;
@@ -324,28 +328,42 @@ impl Gp {
     pub(crate) fn probe_with_distances(&self, zs: &[DVector<f64>]) -> Vec<(Probe, Vec<f64>)> {
         let n = self.len();
         // Each chunk of PROBE_CHUNK points is rounded as its one product with the precision
-        // matrix was before the chunks were split further (`simd::Rounding`): how a round is
-        // divided over the threads changes no result. A small batch stays on the calling
+        // matrix was when every chunk was one task (`simd::Rounding`): how a round is divided
+        // over the threads changes no result. A small batch stays on the calling
         // thread, where handing it to the pool would cost more than it saves, and so does
         // every batch without the FMA kernels (nalgebra's product decides its own rounding).
-        let split = simd::has_fma() && zs.len() * n >= PARALLEL_WORK;
-        let parts = if split {
-            rayon::current_num_threads()
-        } else {
-            1
-        };
-        let mut pieces = Vec::new();
-        for chunk in zs.chunks(PROBE_CHUNK) {
+        let threads = rayon::current_num_threads();
+        let parallel = simd::has_fma() && threads > 1 && zs.len() * n >= PARALLEL_WORK;
+        // A batch of a few points divides its product with the precision matrix by rows
+        // instead (divided by points, every thread would stream all of the matrix).
+        let by_rows = parallel && zs.len() < threads * MIN_POINTS_PER_THREAD;
+        let parts = if parallel && !by_rows { threads } else { 1 };
+        // Runs of consecutive chunks with the same rounding (all but a last chunk of at most
+        // five points), each cut into as many pieces as there are threads: one product per
+        // piece, so matrixmultiply copies the precision matrix into its panels once per piece.
+        let mut runs: Vec<(usize, usize, simd::Rounding)> = Vec::new();
+        for (c, chunk) in zs.chunks(PROBE_CHUNK).enumerate() {
             let rounding = simd::Rounding::of_nalgebra(n, n, chunk.len());
-            let per_part = chunk.len().div_ceil(parts.min(chunk.len()));
-            pieces.extend(chunk.chunks(per_part).map(|piece| (piece, rounding)));
+            let start = c * PROBE_CHUNK;
+            match runs.last_mut() {
+                Some((_, end, r)) if *r == rounding => *end = start + chunk.len(),
+                _ => runs.push((start, start + chunk.len(), rounding)),
+            }
+        }
+        let per_part = zs.len().div_ceil(parts).max(1);
+        let mut pieces = Vec::new();
+        for (start, end, rounding) in runs {
+            let run = &zs[start..end];
+            let count = run.len().div_ceil(per_part);
+            let len = run.len().div_ceil(count);
+            pieces.extend(run.chunks(len).map(|piece| (piece, rounding)));
         }
         if let [(piece, rounding)] = pieces[..] {
-            return self.probe_chunk(piece, rounding);
+            return self.probe_chunk(piece, rounding, by_rows);
         }
         pieces
             .into_par_iter()
-            .flat_map_iter(|(piece, rounding)| self.probe_chunk(piece, rounding))
+            .flat_map_iter(|(piece, rounding)| self.probe_chunk(piece, rounding, false))
             .collect()
     }
 
@@ -384,23 +402,31 @@ impl Gp {
 
     /// One chunk's probes, compiled for AVX2 and FMA where the CPU has them (the same results
     /// as the baseline build, see [`crate::numeric::simd`]).
-    fn probe_chunk(&self, zs: &[DVector<f64>], rounding: simd::Rounding) -> Vec<(Probe, Vec<f64>)> {
+    fn probe_chunk(
+        &self,
+        zs: &[DVector<f64>],
+        rounding: simd::Rounding,
+        by_rows: bool,
+    ) -> Vec<(Probe, Vec<f64>)> {
         struct Chunk<'a> {
             gp: &'a Gp,
             zs: &'a [DVector<f64>],
             rounding: simd::Rounding,
+            by_rows: bool,
         }
         impl simd::Vectorizable for Chunk<'_> {
             type Output = Vec<(Probe, Vec<f64>)>;
             #[inline(always)]
             fn run(self, fma: Option<simd::Fma>) -> Self::Output {
-                self.gp.probe_chunk_with(fma, self.zs, self.rounding)
+                self.gp
+                    .probe_chunk_with(fma, self.zs, self.rounding, self.by_rows)
             }
         }
         simd::vectorized(Chunk {
             gp: self,
             zs,
             rounding,
+            by_rows,
         })
     }
 
@@ -410,6 +436,7 @@ impl Gp {
         fma: Option<simd::Fma>,
         zs: &[DVector<f64>],
         rounding: simd::Rounding,
+        by_rows: bool,
     ) -> Vec<(Probe, Vec<f64>)> {
         let n = self.len();
         let d = self.dim();
@@ -432,7 +459,11 @@ impl Gp {
         // Kernel vectors of the chunk's points, one column per point.
         let kx = self.kernel_from_squared(&sq);
         // The one O(N²) part: β = A k for every point, as one matrix product.
-        let beta = simd::mat_mul(fma, self.precision.columns(), &kx, rounding);
+        let beta = if by_rows {
+            simd::mat_mul_by_rows(fma, self.precision.columns(), &kx, rounding)
+        } else {
+            simd::mat_mul(fma, self.precision.columns(), &kx, rounding)
+        };
         let alpha = self.alpha.as_slice();
         let (mut wm, mut wv) = (vec![0.0; n], vec![0.0; n]);
         // Plain loops rather than iterator adapters: a closure's body is not inlined into the

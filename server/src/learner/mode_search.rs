@@ -674,8 +674,8 @@ fn join_met_starts(ascents: &mut [Ascent], radius: f64) {
         .flat_map(|a| a.at.z.iter().map(|v| (v / radius).floor() as i64))
         .collect();
     let cell = |i: usize| &cells[i * d..(i + 1) * d];
-    let mut leader: std::collections::HashMap<&[i64], usize> =
-        std::collections::HashMap::with_capacity(ascents.len());
+    let mut leader: CellMap<&[i64], usize> =
+        CellMap::with_capacity_and_hasher(ascents.len(), Default::default());
     for (i, a) in ascents.iter().enumerate() {
         if a.joined.is_some() {
             continue;
@@ -708,11 +708,15 @@ fn join_met_starts(ascents: &mut [Ascent], radius: f64) {
     }
 }
 
+/// A map keyed by grid cells, with a fast fixed hasher (SipHash's rounds were 2–4 % of a
+/// search; the keys are ours, not an attacker's).
+type CellMap<K, V> = std::collections::HashMap<K, V, foldhash::fast::FixedState>;
+
 /// The cells every ascent has visited, with the best merit it had there: a start that enters a
 /// cell another ascent passed through at a merit at least its own joins that ascent.
 struct Trails {
     radius: f64,
-    cells: std::collections::HashMap<Box<[i64]>, (usize, f64)>,
+    cells: CellMap<Box<[i64]>, (usize, f64)>,
     key: Vec<i64>,
 }
 
@@ -720,7 +724,7 @@ impl Trails {
     fn new(radius: f64) -> Self {
         Self {
             radius,
-            cells: std::collections::HashMap::new(),
+            cells: CellMap::default(),
             key: Vec::new(),
         }
     }

@@ -51,13 +51,19 @@ pub enum Fma {}
 
 /// Whether this CPU has AVX2 and FMA (then [`vectorized`] passes the token).
 pub fn has_fma() -> bool {
+    token().is_some()
+}
+
+/// The token, detected once (pulp's detection tests a dozen features on every call).
+fn token() -> Option<Fma> {
     #[cfg(target_arch = "x86_64")]
     {
-        Fma::try_new().is_some()
+        static TOKEN: std::sync::OnceLock<Option<Fma>> = std::sync::OnceLock::new();
+        *TOKEN.get_or_init(Fma::try_new)
     }
     #[cfg(not(target_arch = "x86_64"))]
     {
-        false
+        None
     }
 }
 
@@ -79,7 +85,7 @@ pub trait Vectorizable {
 #[inline(always)]
 pub fn vectorized<W: Vectorizable>(work: W) -> W::Output {
     #[cfg(target_arch = "x86_64")]
-    if let Some(simd) = Fma::try_new() {
+    if let Some(simd) = token() {
         return simd.vectorize(WithFma { work, simd });
     }
     work.run(None)
@@ -156,6 +162,44 @@ pub fn mat_mul(
         Some(simd) => fma::mat_mul(simd, a, b, rounding),
         _ => mat_mul_scalar(a, b, rounding),
     }
+}
+
+/// [`mat_mul`] with the rows of `a` divided over the threads, for a product of a few columns
+/// with a large `a`: divided by columns, every thread would stream all of `a` from memory. Each
+/// entry is computed by one thread exactly as [`mat_mul`] computes it.
+pub fn mat_mul_by_rows(
+    simd: Option<Fma>,
+    a: ColMajor<'_>,
+    b: &DMatrix<f64>,
+    rounding: Rounding,
+) -> DMatrix<f64> {
+    use rayon::prelude::*;
+    /// The fewest rows a thread takes.
+    const MIN_ROWS: usize = 64;
+    let parts = rayon::current_num_threads().min(a.rows / MIN_ROWS);
+    if parts <= 1 || simd.is_none() {
+        return mat_mul(simd, a, b, rounding);
+    }
+    let per_part = a.rows.div_ceil(parts);
+    let blocks: Vec<DMatrix<f64>> = (0..parts)
+        .into_par_iter()
+        .map(|p| {
+            let r0 = p * per_part;
+            let rows = per_part.min(a.rows - r0);
+            let block = ColMajor {
+                data: &a.data[r0..],
+                rows,
+                ..a
+            };
+            mat_mul(simd, block, b, rounding)
+        })
+        .collect();
+    let mut out = DMatrix::zeros(a.rows, b.ncols());
+    for (p, block) in blocks.iter().enumerate() {
+        out.view_mut((p * per_part, 0), block.shape())
+            .copy_from(block);
+    }
+    out
 }
 
 /// [`mat_mul`] one entry at a time: the reference the kernels are tested against, and the path
@@ -482,6 +526,20 @@ mod tests {
                 // On a CPU without FMA matrixmultiply does not fuse, and the reference does.
                 let reference = mat_mul_scalar(columns(&big, m), &b, rounding);
                 assert!(same_bits(&reference, &theirs), "reference, {m} × {k} × {n}");
+            }
+        }
+    }
+
+    #[test]
+    fn a_product_divided_by_rows_equals_the_whole() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
+        for (m, k, n) in SHAPES {
+            let big = random(&mut rng, m, k);
+            let b = right_factor(&mut rng, k, n);
+            for rounding in [Rounding::Fused, Rounding::Unfused] {
+                let whole = mat_mul(cpu_fma(), columns(&big, m), &b, rounding);
+                let by_rows = mat_mul_by_rows(cpu_fma(), columns(&big, m), &b, rounding);
+                assert!(same_bits(&whole, &by_rows), "{m} × {k} × {n}, {rounding:?}");
             }
         }
     }
