@@ -9,7 +9,7 @@ use std::ops::Range;
 use nalgebra::{Matrix3, Point3, Vector3};
 
 use super::detractor::{DetractorParams, LOG_WEIGHT_CUTOFF};
-use crate::numeric::exp_nonpositive;
+use crate::numeric::{exp_nonpositive, simd};
 use crate::perception::Ecvd;
 
 /// Which of a plan's edges a field reads.
@@ -133,8 +133,37 @@ impl DetractorEdges {
     }
 
     /// [`detractor::reaching_field`](super::detractor::reaching_field) over `group` at `q`
-    /// (world frame): `Σ r_i c_hi / Σ r_i`, without the strength.
+    /// (world frame): `Σ r_i c_hi / Σ r_i`, without the strength. Compiled for AVX2 where the
+    /// CPU has it: each group of four edges in one register instead of two, the same results.
     pub fn reaching_field(
+        &mut self,
+        group: EdgeGroup,
+        q: &Point3<f64>,
+        params: &DetractorParams,
+    ) -> Vector3<f64> {
+        struct Work<'a> {
+            edges: &'a mut DetractorEdges,
+            group: EdgeGroup,
+            q: &'a Point3<f64>,
+            params: &'a DetractorParams,
+        }
+        impl simd::Vectorizable for Work<'_> {
+            type Output = Vector3<f64>;
+            #[inline(always)]
+            fn run(self, _: Option<simd::Fma>) -> Vector3<f64> {
+                self.edges.reaching_sums(self.group, self.q, self.params)
+            }
+        }
+        simd::vectorized(Work {
+            edges: self,
+            group,
+            q,
+            params,
+        })
+    }
+
+    #[inline(always)]
+    fn reaching_sums(
         &mut self,
         group: EdgeGroup,
         q: &Point3<f64>,
@@ -153,7 +182,8 @@ impl DetractorEdges {
         let log_weights = &mut self.log_weights;
         log_weights.clear();
         let mut top = [f64::NEG_INFINITY; LANES];
-        log_weights.extend(lanes.iter().map(|e| {
+        // A loop rather than an iterator adapter, so that it inlines into the AVX2 function.
+        for e in lanes {
             let l = std::array::from_fn(|j| {
                 let (dx, dy, dz) = (
                     e.position[0][j] - q[0],
@@ -163,8 +193,8 @@ impl DetractorEdges {
                 -h * (dx * dx + dy * dy + dz * dz)
             });
             raise(&mut top, &l);
-            l
-        }));
+            log_weights.push(l);
+        }
         let max = largest(&top);
         let floor = max - LOG_WEIGHT_CUTOFF;
         let inv_var = 1.0 / (params.reach_width * params.reach_width);
@@ -209,6 +239,38 @@ impl DetractorEdges {
         world_from_finger: &Matrix3<f64>,
         params: &DetractorParams,
     ) -> f64 {
+        struct Work<'a> {
+            edges: &'a mut DetractorEdges,
+            gains: FingerGains,
+            tip: &'a Point3<f64>,
+            world_from_finger: &'a Matrix3<f64>,
+            params: &'a DetractorParams,
+        }
+        impl simd::Vectorizable for Work<'_> {
+            type Output = f64;
+            #[inline(always)]
+            fn run(self, _: Option<simd::Fma>) -> f64 {
+                self.edges
+                    .finger_sums(self.gains, self.tip, self.world_from_finger, self.params)
+            }
+        }
+        simd::vectorized(Work {
+            edges: self,
+            gains,
+            tip,
+            world_from_finger,
+            params,
+        })
+    }
+
+    #[inline(always)]
+    fn finger_sums(
+        &mut self,
+        gains: FingerGains,
+        tip: &Point3<f64>,
+        world_from_finger: &Matrix3<f64>,
+        params: &DetractorParams,
+    ) -> f64 {
         if self.ecvds.is_empty() {
             return 0.0;
         }
@@ -226,7 +288,7 @@ impl DetractorEdges {
         let log_weights = &mut self.log_weights;
         log_weights.clear();
         let mut top = [f64::NEG_INFINITY; LANES];
-        log_weights.extend(lanes.iter().map(|e| {
+        for e in lanes {
             let l = std::array::from_fn(|j| {
                 let rx = e.position[0][j] - p[0];
                 let ry = e.position[1][j] - p[1];
@@ -237,8 +299,8 @@ impl DetractorEdges {
                 -(rx * hx + ry * hy + rz * hz)
             });
             raise(&mut top, &l);
-            l
-        }));
+            log_weights.push(l);
+        }
         let max = largest(&top);
         let floor = max - LOG_WEIGHT_CUTOFF;
         let inv_length = 1.0 / params.finger_edge_length;
@@ -296,6 +358,7 @@ fn lanes_of(edges: &[Ecvd]) -> Vec<EdgeLanes> {
 
 /// The largest of the per-lane largest log-weights; padding never is one, as long as a real edge
 /// lies within 1000 km of the hand.
+#[inline(always)]
 fn largest(top: &[f64; LANES]) -> f64 {
     top.iter()
         .fold(f64::NEG_INFINITY, |m, &t| if t > m { t } else { m })
