@@ -5,8 +5,8 @@
 //! wide. Running the same code inside [`vectorized`] makes it four lanes wide with the same
 //! operations in the same order: the results are bit for bit those of the baseline code (no
 //! contraction into fused multiply-adds happens unless the code asks for one). [`mat_mul`] is
-//! the one kernel written with explicit vectors: it rounds exactly as nalgebra's product does,
-//! so swapping it in changes no result (a test pins that).
+//! the one kernel written with explicit vectors: it rounds exactly as nalgebra's product does
+//! on this CPU, so swapping it in changes no result (tests pin that).
 
 use nalgebra::{DMatrix, DMatrixView, Dyn, U1};
 
@@ -131,18 +131,25 @@ impl Rounding {
 }
 
 /// From this many columns on, a fused product goes to matrixmultiply, whose packing into cache
-/// blocks pays off (measured on the 2-core machine: at N = 100 it overtakes the kernel here at
-/// about 16 columns, at N = 1000 at 3).
+/// blocks pays off (measured alone on the 2-core machine: at N = 100 it overtakes the kernel
+/// here at about 16 columns)...
 const MATRIXMULTIPLY_FROM: usize = 24;
+/// ... and from this many rows on at any number of columns it may take (more than 5): the
+/// kernel here streams `a` once per four columns, from memory once `a` outgrows the caches (at
+/// N = 1000, 2–3 GFMA/s against matrixmultiply's 4–13).
+const MATRIXMULTIPLY_ROWS_FROM: usize = 256;
 
-/// `a · b`, every entry rounded as `rounding` says, bit for bit on every CPU.
+/// `a · b`, every entry rounded as `rounding` says.
 ///
-/// With [`Rounding::of_nalgebra`] of its shape it equals nalgebra's `a * b`; a caller that
-/// splits a product into groups of columns (over threads, say) passes the rounding of the whole
-/// product, so that the split changes no result. With the FMA token the products of a few
-/// columns are computed here, four lanes wide with the accumulators in registers and without
-/// matrixmultiply's copy of `a` into packed panels on every call (for the mode search's small
-/// batches that copy cost more than the arithmetic).
+/// With [`Rounding::of_nalgebra`] of its shape the result is nalgebra's `a * b`, bit for bit;
+/// a caller that splits a product into groups of columns (over threads, say) passes the
+/// rounding of the whole product, and with the FMA token the parts are then exactly the whole's
+/// columns (`Rounding::Fused` is matrixmultiply's rounding on a CPU with FMA; without the token
+/// only a product whose rounding is nalgebra's for its shape should be asked for, since the
+/// fallback for the other computes every fused multiply-add in software). With the token the
+/// products of a few columns are computed here, four lanes wide with the accumulators in
+/// registers and without matrixmultiply's copy of `a` into packed panels on every call (for
+/// the mode search's small batches that copy cost more than the arithmetic).
 pub fn mat_mul(
     simd: Option<Fma>,
     a: ColMajor<'_>,
@@ -152,9 +159,8 @@ pub fn mat_mul(
     assert_eq!(a.cols, b.nrows(), "mat_mul: inner dimensions");
     let n = b.ncols();
     let nalgebra = Rounding::of_nalgebra(a.rows, a.cols, n);
-    if rounding == nalgebra
-        && (simd.is_none() || rounding == Rounding::Fused && n >= MATRIXMULTIPLY_FROM)
-    {
+    let large = n >= MATRIXMULTIPLY_FROM || a.rows >= MATRIXMULTIPLY_ROWS_FROM;
+    if rounding == nalgebra && (simd.is_none() || rounding == Rounding::Fused && large) {
         return a.view() * b;
     }
     match simd {
