@@ -513,12 +513,27 @@ mod tests {
         })
     }
 
+    /// A shape `(m, k, n)` with its two factors, the left one inside a larger buffer.
+    type Case = ((usize, usize, usize), DMatrix<f64>, DMatrix<f64>);
+
+    /// Every shape of [`SHAPES`] with its factors.
+    fn cases(seed: u64) -> Vec<Case> {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        SHAPES
+            .iter()
+            .map(|&(m, k, n)| {
+                (
+                    (m, k, n),
+                    random(&mut rng, m, k),
+                    right_factor(&mut rng, k, n),
+                )
+            })
+            .collect()
+    }
+
     #[test]
     fn mat_mul_rounds_exactly_as_nalgebra_does() {
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
-        for (m, k, n) in SHAPES {
-            let big = random(&mut rng, m, k);
-            let b = right_factor(&mut rng, k, n);
+        for ((m, k, n), big, b) in cases(7) {
             let theirs = big.view((0, 0), (m, k)) * &b;
             let rounding = Rounding::of_nalgebra(m, k, n);
             for simd in [cpu_fma(), None] {
@@ -538,10 +553,7 @@ mod tests {
 
     #[test]
     fn a_product_divided_by_rows_equals_the_whole() {
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
-        for (m, k, n) in SHAPES {
-            let big = random(&mut rng, m, k);
-            let b = right_factor(&mut rng, k, n);
+        for ((m, k, n), big, b) in cases(9) {
             for rounding in [Rounding::Fused, Rounding::Unfused] {
                 let whole = mat_mul(cpu_fma(), columns(&big, m), &b, rounding);
                 let by_rows = mat_mul_by_rows(cpu_fma(), columns(&big, m), &b, rounding);
@@ -552,10 +564,7 @@ mod tests {
 
     #[test]
     fn a_product_split_into_groups_of_columns_rounds_as_the_whole() {
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(8);
-        for (m, k, n) in SHAPES {
-            let big = random(&mut rng, m, k);
-            let b = right_factor(&mut rng, k, n);
+        for ((m, k, n), big, b) in cases(8) {
             let rounding = Rounding::of_nalgebra(m, k, n);
             let whole = mat_mul(cpu_fma(), columns(&big, m), &b, rounding);
             for group in [1, 2, 3, 5] {
