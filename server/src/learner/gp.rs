@@ -327,13 +327,24 @@ impl Gp {
     /// order of [`Gp::scaled_inputs`]'s columns), which the mode search's step bound reads.
     pub(crate) fn probe_with_distances(&self, zs: &[DVector<f64>]) -> Vec<(Probe, Vec<f64>)> {
         let n = self.len();
-        // Each chunk of PROBE_CHUNK points is rounded as its one product with the precision
-        // matrix was when every chunk was one task (`simd::Rounding`): how a round is divided
-        // over the threads changes no result. A small batch stays on the calling
-        // thread, where handing it to the pool would cost more than it saves, and so does
-        // every batch without the FMA kernels (nalgebra's product decides its own rounding).
+        let rounding_of = |chunk: &[DVector<f64>]| simd::Rounding::of_nalgebra(n, n, chunk.len());
+        if !simd::has_fma() {
+            // nalgebra's product rounds each chunk as its own shape says, so without the FMA
+            // kernels the chunks stay whole: one task each, a batch of one chunk on the
+            // calling thread (handing it to the pool costs more than a small product).
+            if zs.len() <= PROBE_CHUNK {
+                return self.probe_chunk(zs, rounding_of(zs), false);
+            }
+            return zs
+                .par_chunks(PROBE_CHUNK)
+                .flat_map_iter(|chunk| self.probe_chunk(chunk, rounding_of(chunk), false))
+                .collect();
+        }
+        // With them, each chunk of PROBE_CHUNK points is still rounded as its one product
+        // with the precision matrix was (`simd::Rounding`), and how a round is divided over
+        // the threads changes no result. A small batch stays on the calling thread.
         let threads = rayon::current_num_threads();
-        let parallel = simd::has_fma() && threads > 1 && zs.len() * n >= PARALLEL_WORK;
+        let parallel = threads > 1 && zs.len() * n >= PARALLEL_WORK;
         // A batch of a few points divides its product with the precision matrix by rows
         // instead (divided by points, every thread would stream all of the matrix).
         let by_rows = parallel && zs.len() < threads * MIN_POINTS_PER_THREAD;
@@ -343,7 +354,7 @@ impl Gp {
         // piece, so matrixmultiply copies the precision matrix into its panels once per piece.
         let mut runs: Vec<(usize, usize, simd::Rounding)> = Vec::new();
         for (c, chunk) in zs.chunks(PROBE_CHUNK).enumerate() {
-            let rounding = simd::Rounding::of_nalgebra(n, n, chunk.len());
+            let rounding = rounding_of(chunk);
             let start = c * PROBE_CHUNK;
             match runs.last_mut() {
                 Some((_, end, r)) if *r == rounding => *end = start + chunk.len(),
