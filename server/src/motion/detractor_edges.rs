@@ -9,7 +9,7 @@ use std::ops::Range;
 use nalgebra::{Matrix3, Point3, Vector3};
 
 use super::detractor::{DetractorParams, LOG_WEIGHT_CUTOFF};
-use crate::numeric::{exp_nonpositive, simd};
+use crate::numeric::{Exponential, Fused, Plain, simd};
 use crate::perception::Ecvd;
 
 /// Which of a plan's edges a field reads.
@@ -84,6 +84,12 @@ pub struct DetractorEdges {
     /// The target's lane groups, then the clutter's (each group's last one padded).
     lanes: Vec<EdgeLanes>,
     target_lanes: usize,
+}
+
+/// The log-weights a field's first pass keeps for its second: one per thread that sums fields
+/// of the same [`DetractorEdges`] at once.
+#[derive(Debug, Clone, Default)]
+pub struct FieldScratch {
     log_weights: Vec<[f64; LANES]>,
 }
 
@@ -110,7 +116,6 @@ impl DetractorEdges {
             targets,
             lanes,
             target_lanes,
-            log_weights: Vec::new(),
         }
     }
 
@@ -127,6 +132,11 @@ impl DetractorEdges {
         &self.ecvds[self.range(group)]
     }
 
+    /// How many edges `group` has.
+    pub fn len(&self, group: EdgeGroup) -> usize {
+        self.range(group).len()
+    }
+
     /// Whether `group` has no edge.
     pub fn is_empty(&self, group: EdgeGroup) -> bool {
         self.range(group).is_empty()
@@ -136,13 +146,15 @@ impl DetractorEdges {
     /// (world frame): `Σ r_i c_hi / Σ r_i`, without the strength. Compiled for AVX2 where the
     /// CPU has it: each group of four edges in one register instead of two, the same results.
     pub fn reaching_field(
-        &mut self,
+        &self,
+        scratch: &mut FieldScratch,
         group: EdgeGroup,
         q: &Point3<f64>,
         params: &DetractorParams,
     ) -> Vector3<f64> {
         struct Work<'a> {
-            edges: &'a mut DetractorEdges,
+            edges: &'a DetractorEdges,
+            scratch: &'a mut FieldScratch,
             group: EdgeGroup,
             q: &'a Point3<f64>,
             params: &'a DetractorParams,
@@ -150,12 +162,26 @@ impl DetractorEdges {
         impl simd::Vectorizable for Work<'_> {
             type Output = Vector3<f64>;
             #[inline(always)]
-            fn run(self, _: Option<simd::Fma>) -> Vector3<f64> {
-                self.edges.reaching_sums(self.group, self.q, self.params)
+            fn run(self, fma: Option<simd::Fma>) -> Vector3<f64> {
+                match fma {
+                    Some(_) => self.edges.reaching_sums::<Fused>(
+                        self.scratch,
+                        self.group,
+                        self.q,
+                        self.params,
+                    ),
+                    None => self.edges.reaching_sums::<Plain>(
+                        self.scratch,
+                        self.group,
+                        self.q,
+                        self.params,
+                    ),
+                }
             }
         }
         simd::vectorized(Work {
             edges: self,
+            scratch,
             group,
             q,
             params,
@@ -163,8 +189,9 @@ impl DetractorEdges {
     }
 
     #[inline(always)]
-    fn reaching_sums(
-        &mut self,
+    fn reaching_sums<E: Exponential>(
+        &self,
+        scratch: &mut FieldScratch,
         group: EdgeGroup,
         q: &Point3<f64>,
         params: &DetractorParams,
@@ -179,7 +206,7 @@ impl DetractorEdges {
         };
         let h = params.reach_weight_scale;
         let q = [q.x, q.y, q.z];
-        let log_weights = &mut self.log_weights;
+        let log_weights = &mut scratch.log_weights;
         log_weights.clear();
         let mut top = [f64::NEG_INFINITY; LANES];
         // A loop rather than an iterator adapter, so that it inlines into the AVX2 function.
@@ -209,7 +236,7 @@ impl DetractorEdges {
             #[allow(clippy::needless_range_loop)]
             for j in 0..LANES {
                 // Weights past the cut-off count as zero, as the reference sum skips them.
-                let r = exp_nonpositive(l[j] - max);
+                let r = E::exp(l[j] - max);
                 let r = if l[j] < floor { 0.0 } else { r };
                 let rx = q[0] - e.position[0][j];
                 let ry = q[1] - e.position[1][j];
@@ -217,7 +244,7 @@ impl DetractorEdges {
                 let (ex, ey, ez) = (e.direction[0][j], e.direction[1][j], e.direction[2][j]);
                 let t = rx * ex + ry * ey + rz * ez;
                 let (dx, dy, dz) = (rx - ex * t, ry - ey * t, rz - ez * t);
-                let g = gain * exp_nonpositive(-0.5 * (dx * dx + dy * dy + dz * dz) * inv_var);
+                let g = gain * E::exp(-0.5 * (dx * dx + dy * dy + dz * dz) * inv_var);
                 sums[0][j] += dx * g * r;
                 sums[1][j] += dy * g * r;
                 sums[2][j] += dz * g * r;
@@ -233,14 +260,16 @@ impl DetractorEdges {
     /// edge's term with gain `gains.target` and each clutter edge's with `gains.clutter`:
     /// `Σ r_i g_i c_fi / Σ r_i`, without the strength; positive values open the finger.
     pub fn finger_field(
-        &mut self,
+        &self,
+        scratch: &mut FieldScratch,
         gains: FingerGains,
         tip: &Point3<f64>,
         world_from_finger: &Matrix3<f64>,
         params: &DetractorParams,
     ) -> f64 {
         struct Work<'a> {
-            edges: &'a mut DetractorEdges,
+            edges: &'a DetractorEdges,
+            scratch: &'a mut FieldScratch,
             gains: FingerGains,
             tip: &'a Point3<f64>,
             world_from_finger: &'a Matrix3<f64>,
@@ -249,13 +278,22 @@ impl DetractorEdges {
         impl simd::Vectorizable for Work<'_> {
             type Output = f64;
             #[inline(always)]
-            fn run(self, _: Option<simd::Fma>) -> f64 {
-                self.edges
-                    .finger_sums(self.gains, self.tip, self.world_from_finger, self.params)
+            fn run(self, fma: Option<simd::Fma>) -> f64 {
+                let (gains, tip, r, params) =
+                    (self.gains, self.tip, self.world_from_finger, self.params);
+                match fma {
+                    Some(_) => self
+                        .edges
+                        .finger_sums::<Fused>(self.scratch, gains, tip, r, params),
+                    None => self
+                        .edges
+                        .finger_sums::<Plain>(self.scratch, gains, tip, r, params),
+                }
             }
         }
         simd::vectorized(Work {
             edges: self,
+            scratch,
             gains,
             tip,
             world_from_finger,
@@ -264,8 +302,9 @@ impl DetractorEdges {
     }
 
     #[inline(always)]
-    fn finger_sums(
-        &mut self,
+    fn finger_sums<E: Exponential>(
+        &self,
+        scratch: &mut FieldScratch,
         gains: FingerGains,
         tip: &Point3<f64>,
         world_from_finger: &Matrix3<f64>,
@@ -285,7 +324,7 @@ impl DetractorEdges {
             [m[(2, 0)], m[(2, 1)], m[(2, 2)]],
         ];
         let p = [tip.x, tip.y, tip.z];
-        let log_weights = &mut self.log_weights;
+        let log_weights = &mut scratch.log_weights;
         log_weights.clear();
         let mut top = [f64::NEG_INFINITY; LANES];
         for e in lanes {
@@ -317,7 +356,7 @@ impl DetractorEdges {
             };
             #[allow(clippy::needless_range_loop)]
             for j in 0..LANES {
-                let r = exp_nonpositive(l[j] - max);
+                let r = E::exp(l[j] - max);
                 let r = if l[j] < floor { 0.0 } else { r };
                 let rx = p[0] - e.position[0][j];
                 let ry = p[1] - e.position[1][j];
@@ -327,7 +366,7 @@ impl DetractorEdges {
                 let (dx, dy, dz) = (rx - ex * t, ry - ey * t, rz - ez * t);
                 let d = (dx * dx + dy * dy + dz * dz).sqrt() * inv_length;
                 // ρ eᵈ/(1 + eᵈ)² written with e⁻ᵈ so that it cannot overflow for distant edges.
-                let en = exp_nonpositive(-d);
+                let en = E::exp(-d);
                 let c = params.finger_scale * en / ((1.0 + en) * (1.0 + en));
                 sums[0][j] += gain * c * r;
                 sums[1][j] += r;
@@ -417,7 +456,8 @@ mod tests {
         let mut ecvds = cloud(&mut rng, 600, Point3::new(0.58, 0.1, 0.2), 0.05);
         ecvds.extend(cloud(&mut rng, 403, Point3::new(0.4, -0.1, 0.2), 0.3));
         let flags: Vec<bool> = (0..ecvds.len()).map(|i| i >= 600).collect();
-        let mut edges = DetractorEdges::new(&ecvds, &flags);
+        let edges = DetractorEdges::new(&ecvds, &flags);
+        let mut fields = FieldScratch::default();
         let params = DetractorParams::default();
         let mut scratch = Scratch::default();
         let reach_peak = params.reach_scale / params.reach_width * (-0.5f64).exp();
@@ -431,7 +471,7 @@ mod tests {
             for group in [EdgeGroup::Every, EdgeGroup::Target, EdgeGroup::Clutter] {
                 let exact =
                     detractor::reaching_field(&q, edges.ecvds(group), &params, &mut scratch);
-                let fast = edges.reaching_field(group, &q, &params);
+                let fast = edges.reaching_field(&mut fields, group, &q, &params);
                 assert!(
                     (fast - exact).norm() <= 1e-12 * reach_peak,
                     "{group:?} at {q:?}: {fast:?} vs {exact:?}"
@@ -447,7 +487,7 @@ mod tests {
                 let per_edge = gains.per_edge(&edges);
                 let exact =
                     detractor::finger_field(&q, &r, &every, &per_edge, &params, &mut scratch);
-                let fast = edges.finger_field(gains, &q, &r, &params);
+                let fast = edges.finger_field(&mut fields, gains, &q, &r, &params);
                 let peak = finger_peak * gains.target.abs().max(gains.clutter.abs());
                 assert!(
                     (fast - exact).abs() <= 1e-12 * peak,

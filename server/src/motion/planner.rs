@@ -8,7 +8,7 @@ use super::amplitude::AmplitudeRule;
 use super::basis::GaussianBasis;
 use super::canonical::CanonicalSystem;
 use super::detractor::{self, DetractorParams, Strength};
-use super::detractor_edges::{DetractorEdges, EdgeGroup, FingerGains};
+use super::detractor_edges::{DetractorEdges, EdgeGroup, FieldScratch, FingerGains};
 use super::dmp::{Dmp, DmpState};
 use super::error::MotionError;
 use super::hand::HandKinematics;
@@ -136,18 +136,25 @@ pub fn plan(
     params: &PlanParams,
     hand: &dyn HandKinematics,
 ) -> Result<Plan, MotionError> {
-    let mut edges = DetractorEdges::new(request.ecvds_in_world, request.clutter);
-    plan_with(skill, request, params, hand, &mut edges)
+    let edges = DetractorEdges::new(request.ecvds_in_world, request.clutter);
+    // On one of rayon's threads: the step's two sides of the sums are then a join within the
+    // pool (the other thread steals one side), instead of a hand-off from outside it and back at
+    // every step.
+    rayon::scope(|_| plan_with(skill, request, params, hand, &edges))
 }
 
 /// The detractor sums a plan reads at each step: [`DetractorEdges`]' own, or in tests the
 /// reference sums of [`detractor`] over the same edges.
-trait FieldSums {
+///
+/// Shared between threads: a step's fields at the palm and at the fingertips are summed side by
+/// side, each side with its own scratch.
+trait FieldSums: Sync {
     /// The plan's edges.
     fn edges(&self) -> &DetractorEdges;
     /// `Σ r_i c_hi / Σ r_i` over `group` at `q`, world frame.
     fn reaching(
-        &mut self,
+        &self,
+        scratch: &mut FieldScratch,
         group: EdgeGroup,
         q: &Point3<f64>,
         params: &DetractorParams,
@@ -155,7 +162,8 @@ trait FieldSums {
     /// `Σ r_i g_i c_fi / Σ r_i` over every edge at a fingertip, world frame, each edge's gain
     /// `g_i` by its group.
     fn finger(
-        &mut self,
+        &self,
+        scratch: &mut FieldScratch,
         gains: FingerGains,
         tip: &Point3<f64>,
         world_from_finger: &Matrix3<f64>,
@@ -168,21 +176,23 @@ impl FieldSums for DetractorEdges {
         self
     }
     fn reaching(
-        &mut self,
+        &self,
+        scratch: &mut FieldScratch,
         group: EdgeGroup,
         q: &Point3<f64>,
         params: &DetractorParams,
     ) -> Vector3<f64> {
-        self.reaching_field(group, q, params)
+        self.reaching_field(scratch, group, q, params)
     }
     fn finger(
-        &mut self,
+        &self,
+        scratch: &mut FieldScratch,
         gains: FingerGains,
         tip: &Point3<f64>,
         world_from_finger: &Matrix3<f64>,
         params: &DetractorParams,
     ) -> f64 {
-        self.finger_field(gains, tip, world_from_finger, params)
+        self.finger_field(scratch, gains, tip, world_from_finger, params)
     }
 }
 
@@ -192,7 +202,7 @@ fn plan_with(
     request: &PlanRequest<'_>,
     params: &PlanParams,
     hand: &dyn HandKinematics,
-    fields: &mut impl FieldSums,
+    fields: &impl FieldSums,
 ) -> Result<Plan, MotionError> {
     check(params)?;
     let dmp_params = *skill.params();
@@ -295,7 +305,7 @@ fn plan_with(
         let push_in_task = match &mut reactive {
             Some(r) => r
                 .pushes(
-                    &mut *fields,
+                    fields,
                     hand,
                     &pose,
                     &finger_state,
@@ -393,6 +403,22 @@ struct Reactive<'a> {
     has_clutter: bool,
     /// Per finger: its tip and its frame's rotation, world frame.
     tips: Vec<(Point3<f64>, Matrix3<f64>)>,
+    /// The fields of the step, and their values (a finger's in x).
+    fields: Vec<Field>,
+    values: Vec<Vector3<f64>>,
+    /// Per thread that sums a step's fields.
+    scratch: [FieldScratch; 2],
+}
+
+/// One of the detractor fields a step sums.
+#[derive(Debug, Clone, Copy)]
+enum Field {
+    /// The hand's field over every edge, at the palm.
+    Palm,
+    /// The hand's field over the clutter, at a fingertip.
+    TipClearance(usize),
+    /// A finger's field over every edge, at its tip.
+    Finger(usize),
 }
 
 impl<'a> Reactive<'a> {
@@ -415,6 +441,9 @@ impl<'a> Reactive<'a> {
             has_target: !edges.is_empty(EdgeGroup::Target),
             has_clutter: !edges.is_empty(EdgeGroup::Clutter),
             tips: Vec::with_capacity(hand_from_finger.len()),
+            fields: Vec::new(),
+            values: Vec::new(),
+            scratch: Default::default(),
         }
     }
 
@@ -436,7 +465,7 @@ impl<'a> Reactive<'a> {
     #[allow(clippy::too_many_arguments)]
     fn pushes(
         &mut self,
-        fields: &mut impl FieldSums,
+        fields: &impl FieldSums,
         hand: &dyn HandKinematics,
         pose: &Isometry3<f64>,
         fingers: &[DmpState],
@@ -480,27 +509,78 @@ impl<'a> Reactive<'a> {
                 ));
             }
         }
-        let mut push = Vector3::zeros();
+        // The step's fields, each summed on its own and combined below in a fixed order, so
+        // that how they are shared between the threads changes no bit of the result.
+        self.fields.clear();
         if reaching {
-            push = fields.reaching(
-                EdgeGroup::Every,
-                &Point3::from(pose.translation.vector),
-                &self.params,
-            );
+            self.fields.push(Field::Palm);
             // The open fingers reach 12–15 cm beyond the palm: clutter that only they would
             // touch pushes the hand too, through the same field evaluated at each tip.
             if near_clutter {
-                for (tip, _) in &self.tips {
-                    push += fields.reaching(EdgeGroup::Clutter, tip, &self.at_tips)
-                        * self.params.tip_gain;
-                }
+                self.fields
+                    .extend((0..self.tips.len()).map(Field::TipClearance));
             }
         }
-        finger_push.fill(0.0);
         if fingers_on {
-            for ((tip, r), out) in self.tips.iter().zip(finger_push.iter_mut()) {
+            self.fields.extend((0..self.tips.len()).map(Field::Finger));
+        }
+        self.values.clear();
+        self.values.resize(self.fields.len(), Vector3::zeros());
+        let every = fields.edges().len(EdgeGroup::Every);
+        let clutter = fields.edges().len(EdgeGroup::Clutter);
+        let cost = |f: &Field| match f {
+            Field::TipClearance(_) => clutter,
+            Field::Palm | Field::Finger(_) => every,
+        };
+        let sum = |scratch: &mut FieldScratch, field: &Field| match *field {
+            Field::Palm => fields.reaching(
+                scratch,
+                EdgeGroup::Every,
+                &Point3::from(pose.translation.vector),
+                &self.params,
+            ),
+            Field::TipClearance(k) => {
+                fields.reaching(scratch, EdgeGroup::Clutter, &self.tips[k].0, &self.at_tips)
+            }
+            Field::Finger(k) => {
+                let (tip, r) = &self.tips[k];
+                Vector3::x() * fields.finger(scratch, gains, tip, r, &self.params)
+            }
+        };
+        let sum_all =
+            |scratch: &mut FieldScratch, fields: &[Field], values: &mut [Vector3<f64>]| {
+                for (field, value) in fields.iter().zip(values) {
+                    *value = sum(scratch, field);
+                }
+            };
+        // Two sides of about equal numbers of terms, one on each core.
+        let total: usize = self.fields.iter().map(cost).sum();
+        let mut first = 0;
+        let mut first_cost = 0;
+        while first < self.fields.len() && 2 * (first_cost + cost(&self.fields[first])) <= total {
+            first_cost += cost(&self.fields[first]);
+            first += 1;
+        }
+        let first = first.max(1).min(self.fields.len());
+        let (fields_a, fields_b) = self.fields.split_at(first);
+        let (values_a, values_b) = self.values.split_at_mut(first);
+        let [scratch_a, scratch_b] = &mut self.scratch;
+        if fields_b.is_empty() {
+            sum_all(scratch_a, fields_a, values_a);
+        } else {
+            rayon::join(
+                || sum_all(scratch_a, fields_a, values_a),
+                || sum_all(scratch_b, fields_b, values_b),
+            );
+        }
+        let mut push = Vector3::zeros();
+        finger_push.fill(0.0);
+        for (field, value) in self.fields.iter().zip(&self.values) {
+            match *field {
+                Field::Palm => push = *value,
+                Field::TipClearance(_) => push += value * self.params.tip_gain,
                 // The field opens the fingers where positive (it lowers the proximal angle).
-                *out = -fields.finger(gains, tip, r, &self.params);
+                Field::Finger(k) => finger_push[k] = -value.x,
             }
         }
         reaching.then_some((push, v_r))
@@ -936,7 +1016,6 @@ mod tests {
     /// fields before [`DetractorEdges`] had sums of its own.
     struct ReferenceSums {
         edges: DetractorEdges,
-        scratch: detractor::Scratch,
     }
 
     impl FieldSums for ReferenceSums {
@@ -944,15 +1023,18 @@ mod tests {
             &self.edges
         }
         fn reaching(
-            &mut self,
+            &self,
+            _: &mut FieldScratch,
             group: EdgeGroup,
             q: &Point3<f64>,
             params: &DetractorParams,
         ) -> Vector3<f64> {
-            detractor::reaching_field(q, self.edges.ecvds(group), params, &mut self.scratch)
+            let mut scratch = detractor::Scratch::default();
+            detractor::reaching_field(q, self.edges.ecvds(group), params, &mut scratch)
         }
         fn finger(
-            &mut self,
+            &self,
+            _: &mut FieldScratch,
             gains: FingerGains,
             tip: &Point3<f64>,
             world_from_finger: &Matrix3<f64>,
@@ -966,7 +1048,7 @@ mod tests {
                 edges,
                 &per_edge,
                 params,
-                &mut self.scratch,
+                &mut detractor::Scratch::default(),
             )
         }
     }
@@ -996,11 +1078,10 @@ mod tests {
         let hand = BarrettHand::default();
         let params = PlanParams::default();
         let fast = plan(&skill, request, &params, &hand).unwrap();
-        let mut reference = ReferenceSums {
+        let reference = ReferenceSums {
             edges: DetractorEdges::new(request.ecvds_in_world, request.clutter),
-            scratch: detractor::Scratch::default(),
         };
-        let exact = plan_with(&skill, request, &params, &hand, &mut reference).unwrap();
+        let exact = plan_with(&skill, request, &params, &hand, &reference).unwrap();
         assert_eq!(fast.finger_goals, exact.finger_goals);
         let (dp, dq, df) = plan_differences(&fast, &exact);
         assert!(
@@ -1060,6 +1141,30 @@ mod tests {
         assert_fast_sums_plan_as_the_reference(&request);
         request.clutter = &[];
         assert_fast_sums_plan_as_the_reference(&request);
+    }
+
+    #[test]
+    fn a_plan_is_the_same_bit_for_bit_on_one_thread_and_on_two() {
+        let (ecvds, grasp) = bench_scene();
+        let clutter: Vec<bool> = (0..ecvds.len()).map(|k| k >= 600).collect();
+        let mut request = bare_request(&grasp);
+        request.ecvds_in_world = &ecvds;
+        let (skill, hand, params) = (skill(), BarrettHand::default(), PlanParams::default());
+        let on = |threads: usize, request: &PlanRequest<'_>| {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            pool.install(|| plan(&skill, request, &params, &hand).unwrap())
+        };
+        for flags in [&clutter[..], &[]] {
+            request.clutter = flags;
+            let one = on(1, &request);
+            assert_eq!(one, on(2, &request));
+            // Every field of the step was on at some point: the hand's push moved the plan.
+            let bare = plan(&skill, &bare_request(&grasp), &params, &hand).unwrap();
+            assert!(plan_differences(&one, &bare).0 > 1e-3);
+        }
     }
 
     #[test]

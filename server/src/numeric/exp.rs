@@ -45,6 +45,88 @@ pub fn exp_nonpositive(x: f64) -> f64 {
     if x < LOWEST { 0.0 } else { y }
 }
 
+/// e^x for one x ≤ 0 with fused multiply-adds, for code that runs where the CPU has FMA
+/// (inside [`simd::vectorized`](super::simd::vectorized) with the token; elsewhere `mul_add`
+/// is a library call). The same reduction and polynomial as [`exp_nonpositive`], evaluated by
+/// Estrin's scheme: its longest chain is four multiply-adds after r⁸ instead of Horner's
+/// thirteen, so that the exponentials of neighbouring terms overlap in the pipeline. It rounds
+/// differently from [`exp_nonpositive`], within the same few ulp of `f64::exp`.
+#[inline(always)]
+pub fn exp_nonpositive_fused(x: f64) -> f64 {
+    let xc = x.max(LOWEST);
+    let t = xc.mul_add(LOG2_E, ROUND);
+    let n = t - ROUND;
+    let r = (-n).mul_add(LN2_LO, (-n).mul_add(LN2_HI, xc));
+    let r2 = r * r;
+    let r4 = r2 * r2;
+    let r8 = r4 * r4;
+    let c = |k: u64| 1.0 / FACTORIALS[k as usize];
+    let p01 = r.mul_add(c(1), c(0));
+    let p23 = r.mul_add(c(3), c(2));
+    let p45 = r.mul_add(c(5), c(4));
+    let p67 = r.mul_add(c(7), c(6));
+    let p89 = r.mul_add(c(9), c(8));
+    let p1011 = r.mul_add(c(11), c(10));
+    let p1213 = r.mul_add(c(13), c(12));
+    let q0 = r2.mul_add(p23, p01);
+    let q1 = r2.mul_add(p67, p45);
+    let q2 = r2.mul_add(p1011, p89);
+    let s0 = r4.mul_add(q1, q0);
+    let s1 = r4.mul_add(p1213, q2);
+    let p = r8.mul_add(s1, s0);
+    let n_bits = t.to_bits().wrapping_sub(ROUND.to_bits());
+    let scale = f64::from_bits(n_bits.wrapping_add(1023) << 52);
+    let y = p * scale;
+    if x < LOWEST { 0.0 } else { y }
+}
+
+/// Which exponential a generic sum uses: [`Plain`] everywhere, [`Fused`] only where the CPU has
+/// FMA (see [`exp_nonpositive_fused`]).
+pub trait Exponential {
+    /// e^x for x ≤ 0.
+    fn exp(x: f64) -> f64;
+}
+
+/// [`exp_nonpositive`].
+#[derive(Debug, Clone, Copy)]
+pub struct Plain;
+
+/// [`exp_nonpositive_fused`].
+#[derive(Debug, Clone, Copy)]
+pub struct Fused;
+
+impl Exponential for Plain {
+    #[inline(always)]
+    fn exp(x: f64) -> f64 {
+        exp_nonpositive(x)
+    }
+}
+
+impl Exponential for Fused {
+    #[inline(always)]
+    fn exp(x: f64) -> f64 {
+        exp_nonpositive_fused(x)
+    }
+}
+
+/// k! for k ≤ 13, exactly (13! < 2^53).
+const FACTORIALS: [f64; 14] = [
+    1.0,
+    1.0,
+    2.0,
+    6.0,
+    24.0,
+    120.0,
+    720.0,
+    5_040.0,
+    40_320.0,
+    362_880.0,
+    3_628_800.0,
+    39_916_800.0,
+    479_001_600.0,
+    6_227_020_800.0,
+];
+
 /// `out[j] = scale · e^(−½ q[j])` for squared distances `q[j] ≥ 0` (kernel values).
 #[inline]
 pub fn kernel_values(q: &[f64], scale: f64, out: &mut [f64]) {
@@ -79,6 +161,24 @@ mod tests {
         for (o, v) in out.iter().zip(q) {
             assert!(ulps(*o, 0.5625 * (-0.5 * v).exp()) <= 4);
         }
+    }
+
+    #[test]
+    fn the_fused_exp_matches_the_standard_exp_within_four_ulp() {
+        let mut worst = 0;
+        let mut differs = 0;
+        for i in 0..=200_000 {
+            let x = -708.0 * (i as f64 / 200_000.0).powi(2);
+            let fused = exp_nonpositive_fused(x);
+            worst = worst.max(ulps(fused, x.exp()));
+            differs += usize::from(fused != exp_nonpositive(x));
+        }
+        assert!(worst <= 4, "worst error {worst} ulp");
+        // Estrin's order rounds differently from Horner's: the two are not the same function.
+        assert!(differs > 0);
+        assert_eq!(exp_nonpositive_fused(0.0), 1.0);
+        assert_eq!(exp_nonpositive_fused(-709.0), 0.0);
+        assert_eq!(exp_nonpositive_fused(f64::NEG_INFINITY), 0.0);
     }
 
     #[test]
