@@ -354,6 +354,15 @@ impl DetractorEdges {
             } else {
                 gains.clutter
             };
+            if gain == 0.0 {
+                // The group only dilutes the field (its terms add +0 to Σ r g c, which leaves
+                // the sum's bits as they are): its weights without its edge terms.
+                for j in 0..LANES {
+                    let r = E::exp(l[j] - max);
+                    sums[1][j] += if l[j] < floor { 0.0 } else { r };
+                }
+                continue;
+            }
             #[allow(clippy::needless_range_loop)]
             for j in 0..LANES {
                 let r = E::exp(l[j] - max);
