@@ -13,6 +13,7 @@
 //! clearance to spare.
 
 use nalgebra::Isometry3;
+use rayon::prelude::*;
 
 use super::hand::HandKinematics;
 use crate::perception::Ecvd;
@@ -118,7 +119,9 @@ pub fn preshape_angles(
     params: &PreshapeParams,
 ) -> Vec<f64> {
     let offset = hand.finger_half_thickness() + params.clearance;
+    // Each finger's goal on its own (a core each while the plan's sums wait for them).
     (0..hand.finger_count())
+        .into_par_iter()
         .map(|finger| {
             let finger_from_world =
                 (world_from_hand * hand.hand_from_finger(finger, spread)).inverse();
