@@ -144,7 +144,8 @@ impl DetractorEdges {
 
     /// [`detractor::reaching_field`](super::detractor::reaching_field) over `group` at `q`
     /// (world frame): `Σ r_i c_hi / Σ r_i`, without the strength. Compiled for AVX2 where the
-    /// CPU has it: each group of four edges in one register instead of two, the same results.
+    /// CPU has it: each group of four edges in one register instead of two, and with the fused
+    /// exponential where it also has FMA (the same terms, rounded differently).
     pub fn reaching_field(
         &self,
         scratch: &mut FieldScratch,
