@@ -485,6 +485,19 @@ pub fn find_maxima(
     starts: &[Vec<f64>],
     params: &SearchParams,
 ) -> (Vec<Maximum>, SearchStats) {
+    // On one of rayon's threads: each round's parallel probes and proposals are then split
+    // within the pool (this thread takes part, the other steals), instead of being handed from
+    // outside it to a woken worker and back, twice a round. The split, and so every result, is
+    // the same either way.
+    rayon::scope(|_| search(gp, bounds, starts, params))
+}
+
+fn search(
+    gp: &Gp,
+    bounds: &Bounds,
+    starts: &[Vec<f64>],
+    params: &SearchParams,
+) -> (Vec<Maximum>, SearchStats) {
     let ctx = Context::new(gp, bounds, params);
     let mut stats = SearchStats {
         starts: starts.len(),
@@ -1082,6 +1095,25 @@ mod tests {
         again[1].at = higher;
         trails.join_and_record(&mut again);
         assert!(again[1].joined.is_none() && !again[1].done);
+    }
+
+    #[test]
+    fn a_search_finds_the_same_maxima_bit_for_bit_on_one_thread_and_on_two() {
+        // Large enough that the probes and the proposals run in parallel, split by threads.
+        let (gp, bounds, xs) = random_gp(8, 6, 300);
+        let params = SearchParams::default();
+        let on = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            pool.install(|| find_maxima(&gp, &bounds, &xs, &params))
+        };
+        let (one, one_stats) = on(1);
+        let (two, two_stats) = on(2);
+        assert!(one.len() > 1, "{} maxima", one.len());
+        assert_eq!(one, two);
+        assert_eq!(one_stats, two_stats);
     }
 
     #[test]
