@@ -24,21 +24,43 @@ pub fn exp_nonpositive(x: f64) -> f64 {
     let n = t - ROUND;
     let r = (xc - n * LN2_HI) - n * LN2_LO;
     // Horner: Σ_{k ≤ 13} r^k / k!.
-    let mut p = 1.0 / 6_227_020_800.0;
-    p = p * r + 1.0 / 479_001_600.0;
-    p = p * r + 1.0 / 39_916_800.0;
-    p = p * r + 1.0 / 3_628_800.0;
-    p = p * r + 1.0 / 362_880.0;
-    p = p * r + 1.0 / 40_320.0;
-    p = p * r + 1.0 / 5_040.0;
-    p = p * r + 1.0 / 720.0;
-    p = p * r + 1.0 / 120.0;
-    p = p * r + 1.0 / 24.0;
-    p = p * r + 1.0 / 6.0;
-    p = p * r + 0.5;
-    p = p * r + 1.0;
-    p = p * r + 1.0;
-    // The integer n sits in the low bits of t; n + 1023 shifted into the exponent field is 2^n.
+    let c = &INVERSE_FACTORIALS;
+    let mut p = c[13];
+    p = p * r + c[12];
+    p = p * r + c[11];
+    p = p * r + c[10];
+    p = p * r + c[9];
+    p = p * r + c[8];
+    p = p * r + c[7];
+    p = p * r + c[6];
+    p = p * r + c[5];
+    p = p * r + c[4];
+    p = p * r + c[3];
+    p = p * r + c[2];
+    p = p * r + c[1];
+    p = p * r + c[0];
+    times_two_to_the(p, t, x)
+}
+
+/// 1/k! for k ≤ 13, the Taylor coefficients of e^r: each the correctly rounded quotient of 1 by
+/// an exact k! (13! < 2^53), evaluated at compile time.
+const INVERSE_FACTORIALS: [f64; 14] = {
+    let mut c = [1.0; 14];
+    let mut factorial = 1.0;
+    let mut k = 1;
+    while k < 14 {
+        factorial *= k as f64;
+        c[k] = 1.0 / factorial;
+        k += 1;
+    }
+    c
+};
+
+/// `p · 2^n` for the integer n that `t` (n + ROUND) holds in its low bits; 0 where the argument
+/// `x` lies below LOWEST.
+#[inline(always)]
+fn times_two_to_the(p: f64, t: f64, x: f64) -> f64 {
+    // n + 1023 shifted into the exponent field is 2^n.
     let n_bits = t.to_bits().wrapping_sub(ROUND.to_bits());
     let scale = f64::from_bits(n_bits.wrapping_add(1023) << 52);
     let y = p * scale;
@@ -60,28 +82,26 @@ pub fn exp_nonpositive_fused(x: f64) -> f64 {
     let r2 = r * r;
     let r4 = r2 * r2;
     let r8 = r4 * r4;
-    let c = |k: u64| 1.0 / FACTORIALS[k as usize];
-    let p01 = r.mul_add(c(1), c(0));
-    let p23 = r.mul_add(c(3), c(2));
-    let p45 = r.mul_add(c(5), c(4));
-    let p67 = r.mul_add(c(7), c(6));
-    let p89 = r.mul_add(c(9), c(8));
-    let p1011 = r.mul_add(c(11), c(10));
-    let p1213 = r.mul_add(c(13), c(12));
+    let c = &INVERSE_FACTORIALS;
+    let p01 = r.mul_add(c[1], c[0]);
+    let p23 = r.mul_add(c[3], c[2]);
+    let p45 = r.mul_add(c[5], c[4]);
+    let p67 = r.mul_add(c[7], c[6]);
+    let p89 = r.mul_add(c[9], c[8]);
+    let p1011 = r.mul_add(c[11], c[10]);
+    let p1213 = r.mul_add(c[13], c[12]);
     let q0 = r2.mul_add(p23, p01);
     let q1 = r2.mul_add(p67, p45);
     let q2 = r2.mul_add(p1011, p89);
     let s0 = r4.mul_add(q1, q0);
     let s1 = r4.mul_add(p1213, q2);
     let p = r8.mul_add(s1, s0);
-    let n_bits = t.to_bits().wrapping_sub(ROUND.to_bits());
-    let scale = f64::from_bits(n_bits.wrapping_add(1023) << 52);
-    let y = p * scale;
-    if x < LOWEST { 0.0 } else { y }
+    times_two_to_the(p, t, x)
 }
 
 /// Which exponential a generic sum uses: [`Plain`] everywhere, [`Fused`] only where the CPU has
-/// FMA (see [`exp_nonpositive_fused`]).
+/// FMA (see [`exp_nonpositive_fused`]), as
+/// [`simd::vectorized_with_exponential`](super::simd::vectorized_with_exponential) chooses.
 pub trait Exponential {
     /// e^x for x ≤ 0.
     fn exp(x: f64) -> f64;
@@ -108,24 +128,6 @@ impl Exponential for Fused {
         exp_nonpositive_fused(x)
     }
 }
-
-/// k! for k ≤ 13, exactly (13! < 2^53).
-const FACTORIALS: [f64; 14] = [
-    1.0,
-    1.0,
-    2.0,
-    6.0,
-    24.0,
-    120.0,
-    720.0,
-    5_040.0,
-    40_320.0,
-    362_880.0,
-    3_628_800.0,
-    39_916_800.0,
-    479_001_600.0,
-    6_227_020_800.0,
-];
 
 /// `out[j] = scale · e^(−½ q[j])` for squared distances `q[j] ≥ 0` (kernel values).
 #[inline]
