@@ -9,7 +9,7 @@ use std::ops::Range;
 use nalgebra::{Matrix3, Point3, Vector3};
 
 use super::detractor::{DetractorParams, LOG_WEIGHT_CUTOFF};
-use crate::numeric::{Exponential, Fused, Plain, simd};
+use crate::numeric::{Exponential, simd};
 use crate::perception::Ecvd;
 
 /// Which of a plan's edges a field reads.
@@ -160,27 +160,15 @@ impl DetractorEdges {
             q: &'a Point3<f64>,
             params: &'a DetractorParams,
         }
-        impl simd::Vectorizable for Work<'_> {
+        impl simd::WithExponential for Work<'_> {
             type Output = Vector3<f64>;
             #[inline(always)]
-            fn run(self, fma: Option<simd::Fma>) -> Vector3<f64> {
-                match fma {
-                    Some(_) => self.edges.reaching_sums::<Fused>(
-                        self.scratch,
-                        self.group,
-                        self.q,
-                        self.params,
-                    ),
-                    None => self.edges.reaching_sums::<Plain>(
-                        self.scratch,
-                        self.group,
-                        self.q,
-                        self.params,
-                    ),
-                }
+            fn run<E: Exponential>(self) -> Vector3<f64> {
+                self.edges
+                    .reaching_sums::<E>(self.scratch, self.group, self.q, self.params)
             }
         }
-        simd::vectorized(Work {
+        simd::vectorized_with_exponential(Work {
             edges: self,
             scratch,
             group,
@@ -276,23 +264,16 @@ impl DetractorEdges {
             world_from_finger: &'a Matrix3<f64>,
             params: &'a DetractorParams,
         }
-        impl simd::Vectorizable for Work<'_> {
+        impl simd::WithExponential for Work<'_> {
             type Output = f64;
             #[inline(always)]
-            fn run(self, fma: Option<simd::Fma>) -> f64 {
-                let (gains, tip, r, params) =
-                    (self.gains, self.tip, self.world_from_finger, self.params);
-                match fma {
-                    Some(_) => self
-                        .edges
-                        .finger_sums::<Fused>(self.scratch, gains, tip, r, params),
-                    None => self
-                        .edges
-                        .finger_sums::<Plain>(self.scratch, gains, tip, r, params),
-                }
+            fn run<E: Exponential>(self) -> f64 {
+                let (gains, tip, r) = (self.gains, self.tip, self.world_from_finger);
+                self.edges
+                    .finger_sums::<E>(self.scratch, gains, tip, r, self.params)
             }
         }
-        simd::vectorized(Work {
+        simd::vectorized_with_exponential(Work {
             edges: self,
             scratch,
             gains,

@@ -10,6 +10,8 @@
 
 use nalgebra::{DMatrix, DMatrixView, Dyn, U1};
 
+use super::exp::{Exponential, Fused, Plain};
+
 /// A column-major matrix inside a slice: entry (i, j) at `data[j * stride + i]`.
 #[derive(Debug, Clone, Copy)]
 pub struct ColMajor<'a> {
@@ -89,6 +91,32 @@ pub fn vectorized<W: Vectorizable>(work: W) -> W::Output {
         return simd.vectorize(WithFma { work, simd });
     }
     work.run(None)
+}
+
+/// Work generic over its exponential, which [`vectorized_with_exponential`] runs.
+pub trait WithExponential {
+    /// What the work returns.
+    type Output;
+    /// Does the work with the exponential `E`; `#[inline(always)]`, as [`Vectorizable::run`].
+    fn run<E: Exponential>(self) -> Self::Output;
+}
+
+/// [`vectorized`], with the exponential chosen along with the instructions: [`Fused`] where the
+/// CPU has FMA (there `mul_add` is one instruction), [`Plain`] elsewhere.
+#[inline(always)]
+pub fn vectorized_with_exponential<W: WithExponential>(work: W) -> W::Output {
+    struct Choose<W>(W);
+    impl<W: WithExponential> Vectorizable for Choose<W> {
+        type Output = W::Output;
+        #[inline(always)]
+        fn run(self, fma: Option<Fma>) -> W::Output {
+            match fma {
+                Some(_) => self.0.run::<Fused>(),
+                None => self.0.run::<Plain>(),
+            }
+        }
+    }
+    vectorized(Choose(work))
 }
 
 #[cfg(target_arch = "x86_64")]
