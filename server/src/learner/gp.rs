@@ -475,36 +475,98 @@ impl Gp {
         } else {
             simd::mat_mul(fma, self.precision.columns(), &kx, rounding)
         };
-        let alpha = self.alpha.as_slice();
-        let (mut wm, mut wv) = (vec![0.0; n], vec![0.0; n]);
+        let mut weights = ProbeWeights::new(n);
         // Plain loops rather than iterator adapters: a closure's body is not inlined into the
         // AVX2 function the chunk runs in (see `numeric::simd`), so it would stay SSE2 code.
         let mut out = Vec::with_capacity(b);
         for (s, z) in zs.iter().enumerate() {
             let k = &kx.as_slice()[s * n..(s + 1) * n];
             let bt = &beta.as_slice()[s * n..(s + 1) * n];
-            // μ = Σ α_j k_j and kᵀβ = Σ β_j k_j; the same weights give the gradients, since
-            // ∂k_j/∂z = k_j (z_j − z): weight the stored inputs, subtract the point.
-            for j in 0..n {
-                wm[j] = alpha[j] * k[j];
-                wv[j] = bt[j] * k[j];
-            }
-            let mean = sum(&wm);
-            let kb = sum(&wv);
-            let var = (self.signal_var - kb).max(0.0);
-            let mut grad_mean = DVector::zeros(d);
-            let mut grad_var = DVector::zeros(d);
-            for i in 0..d {
-                grad_mean[i] = dot(&wm, &self.coords[i]) - z[i] * mean;
-                grad_var[i] = -2.0 * (dot(&wv, &self.coords[i]) - z[i] * kb);
-            }
-            let p = Probe {
-                mean,
-                var,
-                grad_mean,
-                grad_var,
-            };
+            let p = self.probe_from(&mut weights, z, k, bt);
             out.push((p, sq.as_slice()[s * n..(s + 1) * n].to_vec()));
+        }
+        out
+    }
+
+    /// μ, σ² and their gradients at a point with kernel vector `k` and β = A k.
+    #[inline(always)]
+    fn probe_from(&self, w: &mut ProbeWeights, z: &DVector<f64>, k: &[f64], bt: &[f64]) -> Probe {
+        let (n, d) = (self.len(), self.dim());
+        let alpha = self.alpha.as_slice();
+        // μ = Σ α_j k_j and kᵀβ = Σ β_j k_j; the same weights give the gradients, since
+        // ∂k_j/∂z = k_j (z_j − z): weight the stored inputs, subtract the point.
+        for j in 0..n {
+            w.mean[j] = alpha[j] * k[j];
+            w.var[j] = bt[j] * k[j];
+        }
+        let mean = sum(&w.mean);
+        let kb = sum(&w.var);
+        let var = (self.signal_var - kb).max(0.0);
+        let mut grad_mean = DVector::zeros(d);
+        let mut grad_var = DVector::zeros(d);
+        for i in 0..d {
+            grad_mean[i] = dot(&w.mean, &self.coords[i]) - z[i] * mean;
+            grad_var[i] = -2.0 * (dot(&w.var, &self.coords[i]) - z[i] * kb);
+        }
+        Probe {
+            mean,
+            var,
+            grad_mean,
+            grad_var,
+        }
+    }
+
+    /// Like [`Gp::probe_with_distances`] at stored inputs (by index), in O(N d) each instead of
+    /// O(N²): there k = K e_j, so β = A k = A (K + σ_s² I − σ_s² I) e_j = e_j − σ_s² A e_j, a
+    /// column of the precision matrix. (In exact arithmetic the same as the product; in floating
+    /// point it differs from it by about the condition number times the rounding unit.)
+    pub(crate) fn probe_inputs(&self, inputs: &[usize]) -> Vec<(Probe, Vec<f64>)> {
+        struct Inputs<'a> {
+            gp: &'a Gp,
+            inputs: &'a [usize],
+        }
+        impl simd::Vectorizable for Inputs<'_> {
+            type Output = Vec<(Probe, Vec<f64>)>;
+            #[inline(always)]
+            fn run(self, _: Option<simd::Fma>) -> Self::Output {
+                self.gp.probe_inputs_with(self.inputs)
+            }
+        }
+        let n = self.len();
+        if inputs.len() * n < PARALLEL_WORK * 8 || rayon::current_num_threads() < 2 {
+            return simd::vectorized(Inputs { gp: self, inputs });
+        }
+        inputs
+            .par_chunks(PROBE_CHUNK)
+            .flat_map_iter(|chunk| {
+                simd::vectorized(Inputs {
+                    gp: self,
+                    inputs: chunk,
+                })
+            })
+            .collect()
+    }
+
+    #[inline(always)]
+    fn probe_inputs_with(&self, inputs: &[usize]) -> Vec<(Probe, Vec<f64>)> {
+        let n = self.len();
+        let noise = self.effective_noise_var();
+        let precision = self.precision.columns();
+        let mut weights = ProbeWeights::new(n);
+        let mut k = vec![0.0; n];
+        let mut bt = vec![0.0; n];
+        let mut out = Vec::with_capacity(inputs.len());
+        for &j in inputs {
+            let z = self.z.column(j).clone_owned();
+            let sq = self.squared_distances_to(&z);
+            crate::numeric::kernel_values(&sq, self.signal_var, &mut k);
+            let col = &precision.data[j * precision.stride..j * precision.stride + n];
+            for i in 0..n {
+                bt[i] = -noise * col[i];
+            }
+            bt[j] += 1.0;
+            let p = self.probe_from(&mut weights, &z, &k, &bt);
+            out.push((p, sq));
         }
         out
     }
@@ -544,6 +606,21 @@ impl Gp {
             .zip(norms)
             .map(|(&m, q)| (m, (self.signal_var - q).max(0.0)))
             .collect()
+    }
+}
+
+/// The per-input weights α_j k_j and β_j k_j of one probe, reused across a chunk's points.
+struct ProbeWeights {
+    mean: Vec<f64>,
+    var: Vec<f64>,
+}
+
+impl ProbeWeights {
+    fn new(n: usize) -> Self {
+        Self {
+            mean: vec![0.0; n],
+            var: vec![0.0; n],
+        }
     }
 }
 
@@ -734,6 +811,47 @@ mod tests {
                 let gv = (pp[0].var - pp[1].var) / (2.0 * h);
                 prop_assert!((gm - p.grad_mean[i]).abs() < 1e-6);
                 prop_assert!((gv - p.grad_var[i]).abs() < 1e-6);
+            }
+        }
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 40, ..ProptestConfig::default() })]
+
+        #[test]
+        fn a_probe_at_a_stored_input_matches_the_product(
+            seed in any::<u64>(),
+            d in 1usize..7,
+            n in 1usize..120,
+            duplicate in any::<bool>(),
+        ) {
+            use rand::{Rng, SeedableRng};
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+            let widths: Vec<f64> = (0..d).map(|_| rng.random_range(0.05..0.4)).collect();
+            let mut gp = Gp::new(0.75, rng.random_range(0.02..0.3), widths);
+            let xs: Vec<Vec<f64>> = (0..n)
+                .map(|_| (0..d).map(|_| rng.random::<f64>()).collect())
+                .collect();
+            for x in &xs {
+                gp.push(x, rng.random::<f64>());
+            }
+            if duplicate {
+                // A repeated action: the same column twice in K.
+                gp.push(&xs[0], rng.random::<f64>());
+            }
+            let inputs: Vec<usize> = (0..gp.len()).collect();
+            let zs: Vec<DVector<f64>> = inputs.iter().map(|&j| gp.z.column(j).clone_owned()).collect();
+            let shortcut = gp.probe_inputs(&inputs);
+            let product = gp.probe_with_distances(&zs);
+            let tol = 1e-9 * gp.signal_var();
+            for ((a, sa), (b, sb)) in shortcut.iter().zip(&product) {
+                prop_assert_eq!(sa, sb);
+                prop_assert_eq!(a.mean.to_bits(), b.mean.to_bits());
+                prop_assert_eq!(&a.grad_mean, &b.grad_mean);
+                prop_assert!((a.var - b.var).abs() <= tol, "σ² {} against {}", a.var, b.var);
+                for (ga, gb) in a.grad_var.iter().zip(b.grad_var.iter()) {
+                    prop_assert!((ga - gb).abs() <= tol, "∂σ² {ga} against {gb}");
+                }
             }
         }
     }

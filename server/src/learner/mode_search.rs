@@ -273,6 +273,42 @@ impl<'a> Context<'a> {
             .collect()
     }
 
+    /// [`Context::probe`] at the starts: those that are stored inputs (the paper's rule starts
+    /// from every sample) in O(N d) each ([`Gp::probe_inputs`]), the others by the product.
+    fn probe_starts(&self, zs: Vec<DVector<f64>>) -> Vec<MeritPoint> {
+        let inputs = self.gp.scaled_inputs();
+        let key = |z: &[f64]| z.iter().map(|v| v.to_bits()).collect::<Vec<u64>>();
+        let mut stored: CellMap<Vec<u64>, usize> =
+            CellMap::with_capacity_and_hasher(inputs.ncols(), Default::default());
+        for j in 0..inputs.ncols() {
+            // A repeated input keeps its first column (any of them gives the same k).
+            stored.entry(key(inputs.column(j).as_slice())).or_insert(j);
+        }
+        let found: Vec<Option<usize>> = zs
+            .iter()
+            .map(|z| stored.get(&key(z.as_slice())).copied())
+            .collect();
+        let at_inputs: Vec<usize> = found.iter().flatten().copied().collect();
+        let others: Vec<DVector<f64>> = zs
+            .iter()
+            .zip(&found)
+            .filter(|(_, f)| f.is_none())
+            .map(|(z, _)| z.clone())
+            .collect();
+        let mut at_inputs = self.gp.probe_inputs(&at_inputs).into_iter();
+        let mut others = self.probe(others).into_iter();
+        zs.into_iter()
+            .zip(found)
+            .map(|(z, f)| match f {
+                Some(_) => {
+                    let (p, sq) = at_inputs.next().expect("one probe per stored start");
+                    MeritPoint::with_distances(z, p, sq, self.params.exploration, self.std_floor)
+                }
+                None => others.next().expect("one probe per other start"),
+            })
+            .collect()
+    }
+
     /// Plans the next proposal of `a`, or marks it done.
     #[inline(always)]
     fn propose(&self, a: &mut Ascent) {
@@ -513,7 +549,7 @@ fn search(
         .collect();
     stats.evaluations += initial.len();
     let mut ascents: Vec<Ascent> = ctx
-        .probe(initial)
+        .probe_starts(initial)
         .into_iter()
         .map(|at| Ascent::new(at, params))
         .collect();
