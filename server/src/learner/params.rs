@@ -38,8 +38,10 @@ pub struct SearchParams {
     pub max_iterations: usize,
     /// Maxima closer than this are merged into one (default: `0.02` kernel widths).
     pub merge_radius: f64,
-    /// Starts that come closer than this to a start of higher merit join it (default: `0.05`
-    /// kernel widths).
+    /// Side of the grid cells in which ascents meet: a start that shares a cell with a start of
+    /// higher merit, or enters a cell another ascent passed through at a merit at least its own,
+    /// joins that ascent (default: `0.3` kernel widths, where a kernel value between two points
+    /// of one cell is at least e^(−0.045 d); see `learner/PERFORMANCE.md` for what it buys).
     pub join_radius: f64,
     /// Distance of the probes that test whether a stationary point is a maximum
     /// (default: `0.01` kernel widths).
@@ -58,7 +60,7 @@ impl Default for SearchParams {
             gradient_tolerance: 1e-4,
             max_iterations: 500,
             merge_radius: 0.02,
-            join_radius: 0.05,
+            join_radius: 0.3,
             escape_probe: 0.01,
             max_escapes: 4,
             exploration: 1.0,
