@@ -10,7 +10,7 @@
 //! many points at once as one matrix product.
 
 use super::square::Square;
-use crate::numeric::simd;
+use crate::numeric::{Fused, Plain, kernel_values_with, simd};
 use nalgebra::{DMatrix, DMatrixView, DVector};
 use rayon::prelude::*;
 
@@ -411,6 +411,16 @@ impl Gp {
         k
     }
 
+    /// [`Gp::kernel_from_squared`] inside [`simd::vectorized`], with the fused exponential where
+    /// the CPU has FMA (within the same few ulp of the true exponential as the plain one).
+    #[inline(always)]
+    fn kernel_from_squared_in(&self, fma: Option<simd::Fma>, sq: &[f64], out: &mut [f64]) {
+        match fma {
+            Some(_) => kernel_values_with::<Fused>(sq, self.signal_var, out),
+            None => kernel_values_with::<Plain>(sq, self.signal_var, out),
+        }
+    }
+
     /// One chunk's probes, compiled for AVX2 and FMA where the CPU has them (the same results
     /// as the baseline build, see [`crate::numeric::simd`]).
     fn probe_chunk(
@@ -468,7 +478,8 @@ impl Gp {
         let b = zs.len();
         let sq = self.squared_distances(zs);
         // Kernel vectors of the chunk's points, one column per point.
-        let kx = self.kernel_from_squared(&sq);
+        let mut kx = DMatrix::zeros(n, b);
+        self.kernel_from_squared_in(fma, sq.as_slice(), kx.as_mut_slice());
         // The one O(N²) part: β = A k for every point, as one matrix product.
         let beta = if by_rows {
             simd::mat_mul_by_rows(fma, self.precision.columns(), &kx, rounding)
@@ -528,8 +539,8 @@ impl Gp {
         impl simd::Vectorizable for Inputs<'_> {
             type Output = Vec<(Probe, Vec<f64>)>;
             #[inline(always)]
-            fn run(self, _: Option<simd::Fma>) -> Self::Output {
-                self.gp.probe_inputs_with(self.inputs)
+            fn run(self, fma: Option<simd::Fma>) -> Self::Output {
+                self.gp.probe_inputs_with(fma, self.inputs)
             }
         }
         let n = self.len();
@@ -548,7 +559,11 @@ impl Gp {
     }
 
     #[inline(always)]
-    fn probe_inputs_with(&self, inputs: &[usize]) -> Vec<(Probe, Vec<f64>)> {
+    fn probe_inputs_with(
+        &self,
+        fma: Option<simd::Fma>,
+        inputs: &[usize],
+    ) -> Vec<(Probe, Vec<f64>)> {
         let n = self.len();
         let noise = self.effective_noise_var();
         let precision = self.precision.columns();
@@ -559,7 +574,7 @@ impl Gp {
         for &j in inputs {
             let z = self.z.column(j).clone_owned();
             let sq = self.squared_distances_to(&z);
-            crate::numeric::kernel_values(&sq, self.signal_var, &mut k);
+            self.kernel_from_squared_in(fma, &sq, &mut k);
             let col = &precision.data[j * precision.stride..j * precision.stride + n];
             for i in 0..n {
                 bt[i] = -noise * col[i];

@@ -35,7 +35,7 @@ use super::bounds::Bounds;
 use super::gp::{Curvature, Gp, Probe};
 use super::params::SearchParams;
 use super::step_bound::{mean_curvature_bound, std_curvature_bound};
-use crate::numeric::simd;
+use crate::numeric::{Exponential, simd};
 use nalgebra::{DMatrix, DVector};
 use rayon::prelude::*;
 
@@ -309,9 +309,10 @@ impl<'a> Context<'a> {
             .collect()
     }
 
-    /// Plans the next proposal of `a`, or marks it done.
+    /// Plans the next proposal of `a`, or marks it done; `E` evaluates the step bound's
+    /// exponentials.
     #[inline(always)]
-    fn propose(&self, a: &mut Ascent) {
+    fn propose<E: Exponential>(&self, a: &mut Ascent) {
         let p = self.params;
         let g = self.bx.project(&a.at.z, &a.at.grad);
         let g_norm = g.norm();
@@ -336,7 +337,7 @@ impl<'a> Context<'a> {
         if a.at.sq_dist.len() != self.gp.len() {
             a.at.sq_dist = self.gp.squared_distances_to(&a.at.z);
         }
-        let u_mean = mean_curvature_bound(
+        let u_mean = mean_curvature_bound::<E>(
             self.gp.signal_var(),
             self.gp.alpha().as_slice(),
             &a.at.sq_dist,
@@ -566,13 +567,13 @@ fn search(
                 .par_iter_mut()
                 .with_min_len(PARALLEL_MIN_STARTS)
                 .for_each(|a| {
-                    simd::vectorized(Proposals {
+                    simd::vectorized_with_exponential(Proposals {
                         ctx: &ctx,
                         ascents: std::slice::from_mut(a),
                     })
                 });
         } else {
-            simd::vectorized(Proposals {
+            simd::vectorized_with_exponential(Proposals {
                 ctx: &ctx,
                 ascents: &mut ascents,
             });
@@ -693,21 +694,22 @@ const PARALLEL_WORK: usize = 2000;
 /// The fewest starts one thread plans in a parallel round.
 const PARALLEL_MIN_STARTS: usize = 4;
 
-/// Plans the next proposal of every running start, compiled for AVX2 where the CPU has it (the
-/// step bound's sum over the stored inputs is most of the work; the results are the same).
+/// Plans the next proposal of every running start, compiled for AVX2 where the CPU has it, with
+/// the fused exponential where it also has FMA (the step bound's sum over the stored inputs is
+/// most of the work).
 struct Proposals<'c, 'a> {
     ctx: &'c Context<'a>,
     ascents: &'c mut [Ascent],
 }
 
-impl simd::Vectorizable for Proposals<'_, '_> {
+impl simd::WithExponential for Proposals<'_, '_> {
     type Output = ();
 
     #[inline(always)]
-    fn run(self, _: Option<simd::Fma>) {
+    fn run<E: Exponential>(self) {
         for a in self.ascents.iter_mut() {
             if !a.done {
-                self.ctx.propose(a);
+                self.ctx.propose::<E>(a);
             }
         }
     }
@@ -1066,7 +1068,7 @@ mod tests {
             let mut a = Ascent::new(ctx.probe(vec![z0]).pop().unwrap(), params);
             let mut lengths = Vec::new();
             for _ in 0..3 {
-                ctx.propose(&mut a);
+                ctx.propose::<crate::numeric::Plain>(&mut a);
                 let Some(Proposal::Step {
                     z,
                     promised,

@@ -22,29 +22,35 @@
 //! with standard deviation σ₀ the standard deviation stays above `σ₀ − σ_a·reach`; the search
 //! limits its reach to `σ₀ / (2σ_a)` so that the lower bound p(σ) is at least σ₀/2.
 
-use crate::numeric::exp_nonpositive;
+use crate::numeric::{Exponential, Plain};
 
 /// `max(1, s − 1) exp(−s/2)` for `s = ρ²`: the kernel curvature profile.
 #[inline(always)]
-fn curvature_profile(s: f64) -> f64 {
-    // The vectorisable exponential is within a few ulp of the true one; the factor makes the
-    // bound an upper bound of the exact profile all the same.
-    (s - 1.0).max(1.0) * exp_nonpositive(-0.5 * s) * (1.0 + 1e-14)
+fn curvature_profile<E: Exponential>(s: f64) -> f64 {
+    // Both vectorisable exponentials are within a few ulp of the true one; the factor makes
+    // the bound an upper bound of the exact profile all the same.
+    (s - 1.0).max(1.0) * E::exp(-0.5 * s) * (1.0 + 1e-14)
 }
 
 /// Upper bound on `|∂²k/∂t²| / σ_a²` of one kernel term, along any unit direction, over every
 /// point within `reach` of a point at distance `rho` from the term's centre.
 #[inline(always)]
 pub fn kernel_curvature_bound(rho: f64, reach: f64) -> f64 {
+    kernel_curvature_bound_with::<Plain>(rho, reach)
+}
+
+/// [`kernel_curvature_bound`] with the exponential `E`.
+#[inline(always)]
+fn kernel_curvature_bound_with<E: Exponential>(rho: f64, reach: f64) -> f64 {
     // The profile falls on [0, 2], rises on [2, 3] and falls after 3: its supremum over
     // [s_lo, s_hi] is at s_lo or at the local peak s = 3 clamped into the interval. Both are
     // computed and the right one selected without branches, so that the sum over the stored
     // inputs vectorises.
     let near = rho - reach;
     let s_lo = near * near;
-    let at_lo = curvature_profile(s_lo);
+    let at_lo = curvature_profile::<E>(s_lo);
     let s_hi = (rho + reach).powi(2);
-    let at_hi = curvature_profile(s_hi.min(3.0));
+    let at_hi = curvature_profile::<E>(s_hi.min(3.0));
     // Past the peak, or where [s_lo, s_hi] lies where the profile falls: s_lo.
     let at_lo_only = (s_lo >= 3.0) | (s_hi <= 2.0);
     let bound = if at_lo_only { at_lo } else { at_lo.max(at_hi) };
@@ -53,9 +59,10 @@ pub fn kernel_curvature_bound(rho: f64, reach: f64) -> f64 {
 }
 
 /// Upper bound on |μ''| along any unit direction within `reach` of a point whose squared
-/// distances to the stored inputs are `sq_dist`, given the weights α and the RKHS norm ‖μ‖.
+/// distances to the stored inputs are `sq_dist`, given the weights α and the RKHS norm ‖μ‖,
+/// with the exponential `E`.
 #[inline(always)]
-pub fn mean_curvature_bound(
+pub fn mean_curvature_bound<E: Exponential>(
     signal_var: f64,
     alpha: &[f64],
     sq_dist: &[f64],
@@ -73,7 +80,7 @@ pub fn mean_curvature_bound(
     let mut terms = [0.0; BLOCK];
     for (a, q) in alpha.chunks(BLOCK).zip(sq_dist.chunks(BLOCK)) {
         for ((t, a), q) in terms.iter_mut().zip(a).zip(q) {
-            *t = a.abs() * kernel_curvature_bound(q.sqrt(), reach);
+            *t = a.abs() * kernel_curvature_bound_with::<E>(q.sqrt(), reach);
         }
         for t in &terms[..a.len()] {
             local += t;
@@ -93,6 +100,7 @@ pub fn std_curvature_bound(signal_std: f64, std_floor: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::numeric::Fused;
 
     #[test]
     fn kernel_bound_dominates_the_true_second_derivative() {
@@ -107,6 +115,7 @@ mod tests {
                 let a = e[0] * r[0] + e[1] * r[1];
                 let truth = ((a * a - 1.0) * (-0.5 * rho * rho).exp()).abs();
                 assert!(truth <= kernel_curvature_bound(rho, 0.0) + 1e-12);
+                assert!(truth <= kernel_curvature_bound_with::<Fused>(rho, 0.0) + 1e-12);
                 // The paper's bound, valid in scaled coordinates.
                 assert!(truth <= (-rho * rho / 6.0).exp() + 1e-12);
             }
@@ -120,7 +129,7 @@ mod tests {
             return 1.0;
         }
         let s_lo = near * near;
-        let at_lo = curvature_profile(s_lo);
+        let at_lo = curvature_profile::<Plain>(s_lo);
         if s_lo >= 3.0 {
             return at_lo;
         }
@@ -128,7 +137,7 @@ mod tests {
         if s_hi <= 2.0 {
             return at_lo;
         }
-        at_lo.max(curvature_profile(s_hi.min(3.0)))
+        at_lo.max(curvature_profile::<Plain>(s_hi.min(3.0)))
     }
 
     #[test]
@@ -170,7 +179,7 @@ mod tests {
                     }
                 }
                 let expected = expected.unwrap_or((local * sv).min(global));
-                let got = mean_curvature_bound(sv, &alpha, &sq, reach, rkhs_norm);
+                let got = mean_curvature_bound::<Plain>(sv, &alpha, &sq, reach, rkhs_norm);
                 assert_eq!(got.to_bits(), expected.to_bits(), "n {n}, ‖μ‖ {rkhs_norm}");
             }
         }

@@ -132,8 +132,15 @@ impl Exponential for Fused {
 /// `out[j] = scale · e^(−½ q[j])` for squared distances `q[j] ≥ 0` (kernel values).
 #[inline]
 pub fn kernel_values(q: &[f64], scale: f64, out: &mut [f64]) {
+    kernel_values_with::<Plain>(q, scale, out)
+}
+
+/// [`kernel_values`] with the exponential `E` ([`Fused`] only where `mul_add` is an instruction:
+/// inside [`super::simd::vectorized`] on a CPU with FMA).
+#[inline(always)]
+pub fn kernel_values_with<E: Exponential>(q: &[f64], scale: f64, out: &mut [f64]) {
     for (o, &v) in out.iter_mut().zip(q) {
-        *o = scale * exp_nonpositive(-0.5 * v);
+        *o = scale * E::exp(-0.5 * v);
     }
 }
 
