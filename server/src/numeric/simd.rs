@@ -158,13 +158,13 @@ impl Rounding {
     }
 }
 
-/// From this many columns on, a fused product goes to matrixmultiply, whose packing into cache
-/// blocks pays off (measured alone on the 2-core machine: at N = 100 it overtakes the kernel
-/// here at about 16 columns)...
-const MATRIXMULTIPLY_FROM: usize = 24;
-/// ... and from this many rows on at any number of columns it may take (more than 5): the
-/// kernel here streams `a` once per four columns, from memory once `a` outgrows the caches (at
-/// N = 1000, 2–3 GFMA/s against matrixmultiply's 4–13).
+/// From this many rows on, a fused product of more than five columns goes to matrixmultiply:
+/// the kernel here streams `a` once per four columns, from memory once `a` outgrows the caches
+/// (at N = 1000, 2–3 GFMA/s against matrixmultiply's 4–13). Below, `a` stays in the caches and
+/// matrixmultiply's copy of it into packed panels on every call costs more than it saves: in
+/// the mode search at N = 100 that copy took two thirds of the time of its kernel, and with
+/// this kernel at any number of columns an ask takes 3–7 % less (single-thread task-clock;
+/// before, 24 columns or more went to matrixmultiply).
 const MATRIXMULTIPLY_ROWS_FROM: usize = 256;
 
 /// `a · b`, every entry rounded as `rounding` says.
@@ -187,7 +187,7 @@ pub fn mat_mul(
     assert_eq!(a.cols, b.nrows(), "mat_mul: inner dimensions");
     let n = b.ncols();
     let nalgebra = Rounding::of_nalgebra(a.rows, a.cols, n);
-    let large = n >= MATRIXMULTIPLY_FROM || a.rows >= MATRIXMULTIPLY_ROWS_FROM;
+    let large = a.rows >= MATRIXMULTIPLY_ROWS_FROM;
     if rounding == nalgebra && (simd.is_none() || rounding == Rounding::Fused && large) {
         return a.view() * b;
     }
