@@ -689,8 +689,10 @@ fn search(
     (merge(gp, found, params.merge_radius), stats)
 }
 
-/// Running starts × stored inputs from which a round's proposals are planned on every thread.
-const PARALLEL_WORK: usize = 2000;
+/// Running starts × stored inputs from which a round's proposals are planned on every thread:
+/// a step bound's term is a few nanoseconds, so below about 50 µs of terms handing half of them
+/// to the other thread costs more than it saves (at 2000, asks at N = 100 took 4–6 % longer).
+const PARALLEL_WORK: usize = 20000;
 /// The fewest starts one thread plans in a parallel round.
 const PARALLEL_MIN_STARTS: usize = 4;
 
