@@ -421,8 +421,9 @@ impl Gp {
         }
     }
 
-    /// One chunk's probes, compiled for AVX2 and FMA where the CPU has them (the same results
-    /// as the baseline build, see [`crate::numeric::simd`]).
+    /// One chunk's probes, compiled for AVX2 and FMA where the CPU has them: the product rounds
+    /// as the baseline build's (see [`crate::numeric::simd`]); the kernel values use the fused
+    /// exponential there, within a few ulp of the plain one.
     fn probe_chunk(
         &self,
         zs: &[DVector<f64>],
@@ -544,6 +545,7 @@ impl Gp {
             }
         }
         let n = self.len();
+        // A point costs O(N d) here, not O(N²): only many of them are worth the other thread.
         if inputs.len() * n < PARALLEL_WORK * 8 || rayon::current_num_threads() < 2 {
             return simd::vectorized(Inputs { gp: self, inputs });
         }

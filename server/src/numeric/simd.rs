@@ -175,9 +175,10 @@ const MATRIXMULTIPLY_ROWS_FROM: usize = 256;
 /// columns (`Rounding::Fused` is matrixmultiply's rounding on a CPU with FMA; without the token
 /// only a product whose rounding is nalgebra's for its shape should be asked for, since the
 /// fallback for the other computes every fused multiply-add in software). With the token the
-/// products of a few columns are computed here, four lanes wide with the accumulators in
-/// registers and without matrixmultiply's copy of `a` into packed panels on every call (for
-/// the mode search's small batches that copy cost more than the arithmetic).
+/// products with an `a` of fewer than 256 rows (and those of at most five columns) are computed
+/// here, four lanes wide with the accumulators in registers and without matrixmultiply's copy
+/// of `a` into packed panels on every call (for the mode search's batches that copy cost more
+/// than the arithmetic).
 pub fn mat_mul(
     simd: Option<Fma>,
     a: ColMajor<'_>,
