@@ -10,7 +10,7 @@
 //! many points at once as one matrix product.
 
 use super::square::Square;
-use crate::numeric::{Fused, Plain, kernel_values_with, simd};
+use crate::numeric::{Fused, Plain, kernel_values, simd};
 use nalgebra::{DMatrix, DMatrixView, DVector};
 use rayon::prelude::*;
 
@@ -403,21 +403,22 @@ impl Gp {
             .to_vec()
     }
 
-    /// Kernel values σ_a² exp(−½ ρ²) from squared distances.
+    /// Kernel values σ_a² exp(−½ ρ²) from squared distances, one matrix of them.
     #[inline(always)]
-    fn kernel_from_squared(&self, sq: &DMatrix<f64>) -> DMatrix<f64> {
+    fn kernel_from_squared(&self, fma: Option<simd::Fma>, sq: &DMatrix<f64>) -> DMatrix<f64> {
         let mut k = DMatrix::zeros(sq.nrows(), sq.ncols());
-        crate::numeric::kernel_values(sq.as_slice(), self.signal_var, k.as_mut_slice());
+        self.kernel_values_into(fma, sq.as_slice(), k.as_mut_slice());
         k
     }
 
-    /// [`Gp::kernel_from_squared`] inside [`simd::vectorized`], with the fused exponential where
-    /// the CPU has FMA (within the same few ulp of the true exponential as the plain one).
+    /// Kernel values from squared distances into `out`: with the FMA token (only inside
+    /// [`simd::vectorized`]) by the fused exponential, within the same few ulp of the true
+    /// exponential as the plain one used otherwise.
     #[inline(always)]
-    fn kernel_from_squared_in(&self, fma: Option<simd::Fma>, sq: &[f64], out: &mut [f64]) {
+    fn kernel_values_into(&self, fma: Option<simd::Fma>, sq: &[f64], out: &mut [f64]) {
         match fma {
-            Some(_) => kernel_values_with::<Fused>(sq, self.signal_var, out),
-            None => kernel_values_with::<Plain>(sq, self.signal_var, out),
+            Some(_) => kernel_values::<Fused>(sq, self.signal_var, out),
+            None => kernel_values::<Plain>(sq, self.signal_var, out),
         }
     }
 
@@ -479,8 +480,7 @@ impl Gp {
         let b = zs.len();
         let sq = self.squared_distances(zs);
         // Kernel vectors of the chunk's points, one column per point.
-        let mut kx = DMatrix::zeros(n, b);
-        self.kernel_from_squared_in(fma, sq.as_slice(), kx.as_mut_slice());
+        let kx = self.kernel_from_squared(fma, &sq);
         // The one O(N²) part: β = A k for every point, as one matrix product.
         let beta = if by_rows {
             simd::mat_mul_by_rows(fma, self.precision.columns(), &kx, rounding)
@@ -576,7 +576,7 @@ impl Gp {
         for &j in inputs {
             let z = self.z.column(j).clone_owned();
             let sq = self.squared_distances_to(&z);
-            self.kernel_from_squared_in(fma, &sq, &mut k);
+            self.kernel_values_into(fma, &sq, &mut k);
             let col = &precision.data[j * precision.stride..j * precision.stride + n];
             for i in 0..n {
                 bt[i] = -noise * col[i];
@@ -605,7 +605,8 @@ impl Gp {
         if n == 0 {
             return zs.iter().map(|_| (0.0, self.signal_var)).collect();
         }
-        let kx = self.kernel_from_squared(&self.squared_distances(zs));
+        // Outside `simd::vectorized`: the plain exponential.
+        let kx = self.kernel_from_squared(None, &self.squared_distances(zs));
         let means = kx.tr_mul(&self.alpha);
         let mut norms = vec![0.0; zs.len()];
         // Row block [r0, r1) of L⁻¹ has nonzeros only in columns 0..r1.

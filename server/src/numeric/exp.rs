@@ -129,16 +129,11 @@ impl Exponential for Fused {
     }
 }
 
-/// `out[j] = scale · e^(−½ q[j])` for squared distances `q[j] ≥ 0` (kernel values).
-#[inline]
-pub fn kernel_values(q: &[f64], scale: f64, out: &mut [f64]) {
-    kernel_values_with::<Plain>(q, scale, out)
-}
-
-/// [`kernel_values`] with the exponential `E` ([`Fused`] only where `mul_add` is an instruction:
-/// inside [`super::simd::vectorized`] on a CPU with FMA).
+/// `out[j] = scale · e^(−½ q[j])` for squared distances `q[j] ≥ 0` (kernel values), with the
+/// exponential `E` ([`Fused`] only where `mul_add` is an instruction: inside
+/// [`super::simd::vectorized`] on a CPU with FMA).
 #[inline(always)]
-pub fn kernel_values_with<E: Exponential>(q: &[f64], scale: f64, out: &mut [f64]) {
+pub fn kernel_values<E: Exponential>(q: &[f64], scale: f64, out: &mut [f64]) {
     for (o, &v) in out.iter_mut().zip(q) {
         *o = scale * E::exp(-0.5 * v);
     }
@@ -166,9 +161,11 @@ mod tests {
         assert_eq!(exp_nonpositive(f64::NEG_INFINITY), 0.0);
         let q = [0.0, 1.0, 4.0, 2000.0];
         let mut out = [0.0; 4];
-        kernel_values(&q, 0.5625, &mut out);
-        for (o, v) in out.iter().zip(q) {
-            assert!(ulps(*o, 0.5625 * (-0.5 * v).exp()) <= 4);
+        for values in [kernel_values::<Plain>, kernel_values::<Fused>] {
+            values(&q, 0.5625, &mut out);
+            for (o, v) in out.iter().zip(q) {
+                assert!(ulps(*o, 0.5625 * (-0.5 * v).exp()) <= 4);
+            }
         }
     }
 

@@ -4,7 +4,4 @@
 mod exp;
 pub mod simd;
 
-pub use exp::{
-    Exponential, Fused, Plain, exp_nonpositive, exp_nonpositive_fused, kernel_values,
-    kernel_values_with,
-};
+pub use exp::{Exponential, Fused, Plain, exp_nonpositive, exp_nonpositive_fused, kernel_values};
