@@ -159,7 +159,7 @@ impl Rounding {
 }
 
 /// From this many rows on, a fused product of more than five columns goes to matrixmultiply:
-/// the kernel here streams `a` once per four columns, from memory once `a` outgrows the caches
+/// the kernel here streams `a` once per six columns, from memory once `a` outgrows the caches
 /// (at N = 1000, 2–3 GFMA/s against matrixmultiply's 4–13). Below, `a` stays in the caches and
 /// matrixmultiply's copy of it into packed panels on every call costs more than it saves: in
 /// the mode search at N = 100 that copy took two thirds of the time of its kernel, and with
@@ -331,11 +331,14 @@ mod fma {
                 b,
                 o,
             } = self;
-            // Up to four result columns at a time; eight or more accumulators (4H rows by P
-            // columns) hide the latency of the adds.
+            // Up to six result columns at a time; eight or more accumulators (4H rows by P
+            // columns) hide the latency of the adds, and at most twelve leave registers for the
+            // loads: a lone column with eight (32 rows) spilled to the stack and ran at 1.3
+            // GFMA/s against 4.6 with four, and six columns stream `a` a third less often than
+            // four (100 × 100 times 6 to 100 columns: 11–13 GFMA/s against 8–12).
             let mut j0 = 0;
             while j0 < n {
-                let p = (n - j0).min(4);
+                let p = (n - j0).min(6);
                 let bs = &b[j0 * k..(j0 + p) * k];
                 let os = &mut o[j0 * m..(j0 + p) * m];
                 let g = Group {
@@ -348,10 +351,12 @@ mod fma {
                     b: bs,
                 };
                 match p {
+                    6 => g.columns::<6, 2>(os),
+                    5 => g.columns::<5, 2>(os),
                     4 => g.columns::<4, 2>(os),
                     3 => g.columns::<3, 3>(os),
                     2 => g.columns::<2, 4>(os),
-                    _ => g.columns::<1, 8>(os),
+                    _ => g.columns::<1, 4>(os),
                 }
                 j0 += p;
             }
@@ -516,7 +521,7 @@ mod tests {
 
     /// Shapes through both of nalgebra's paths, every row and column remainder of the kernels,
     /// and more than one block of 256 along the inner dimension.
-    const SHAPES: [(usize, usize, usize); 12] = [
+    const SHAPES: [(usize, usize, usize); 13] = [
         (1, 1, 1),
         (3, 7, 2),
         (6, 6, 6),
@@ -524,6 +529,7 @@ mod tests {
         (100, 100, 1),
         (100, 100, 5),
         (100, 100, 6),
+        (100, 100, 8),
         (101, 101, 13),
         (37, 300, 9),
         (523, 523, 4),
