@@ -556,6 +556,9 @@ fn search(
         .collect();
 
     let mut trails = Trails::new(params.join_radius);
+    // Starts that already share a cell meet before their first step, as after any other.
+    join_met_starts(&mut ascents, params.join_radius);
+    trails.join_and_record(&mut ascents);
     loop {
         let mut active = Vec::new();
         let mut stationary = Vec::new();
@@ -1135,6 +1138,33 @@ mod tests {
         again[1].at = higher;
         trails.join_and_record(&mut again);
         assert!(again[1].joined.is_none() && !again[1].done);
+    }
+
+    #[test]
+    fn starts_that_share_a_cell_meet_before_their_first_step() {
+        // Two samples 0.1 kernel widths apart on the slope of a bump: one cell of 0.3 widths.
+        let bounds = Bounds::new(vec![[0.0, 1.0]]).unwrap();
+        let mut gp = Gp::new(0.75, 0.1, vec![0.1]);
+        for (x, r) in [(0.34, 0.2), (0.35, 0.25), (0.6, 0.9)] {
+            gp.push(&[x], r);
+        }
+        let params = SearchParams::default();
+        let (x0, x1) = ([0.34], [0.35]);
+        let cell = |x: &[f64; 1]| (gp.scale(x)[0] / params.join_radius).floor();
+        assert_eq!(cell(&x0), cell(&x1));
+        let higher = if gp.predict(&x1).0 > gp.predict(&x0).0 {
+            x1
+        } else {
+            x0
+        };
+        let (alone, alone_stats) = find_maxima(&gp, &bounds, &[higher.to_vec()], &params);
+        let (both, both_stats) = find_maxima(&gp, &bounds, &[x0.to_vec(), x1.to_vec()], &params);
+        // The lower start costs its own probe and nothing more, and reports the higher's maximum.
+        assert_eq!(both_stats.evaluations, alone_stats.evaluations + 1);
+        assert_eq!(both_stats.steps, alone_stats.steps);
+        assert_eq!(both.len(), 1);
+        assert_eq!(both[0].starts, 2);
+        assert_eq!(both[0].x, alone[0].x);
     }
 
     #[test]
