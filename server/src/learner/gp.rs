@@ -695,7 +695,26 @@ impl Gp {
         zs.par_iter().map(|z| self.curvature_at(z)).collect()
     }
 
+    /// [`Gp::curvature_at_with`] compiled for AVX2 where the CPU has it, its two products with
+    /// the precision matrix by [`simd::mat_mul`] in nalgebra's rounding for their shapes: the
+    /// same bits as nalgebra's products and the baseline build's loops.
     fn curvature_at(&self, z: &DVector<f64>) -> Curvature {
+        struct At<'a> {
+            gp: &'a Gp,
+            z: &'a DVector<f64>,
+        }
+        impl simd::Vectorizable for At<'_> {
+            type Output = Curvature;
+            #[inline(always)]
+            fn run(self, fma: Option<simd::Fma>) -> Curvature {
+                self.gp.curvature_at_with(fma, self.z)
+            }
+        }
+        simd::vectorized(At { gp: self, z })
+    }
+
+    #[inline(always)]
+    fn curvature_at_with(&self, fma: Option<simd::Fma>, z: &DVector<f64>) -> Curvature {
         let (n, d) = (self.len(), self.dim());
         let mut hess_mean = DMatrix::zeros(d, d);
         let mut hess_var = DMatrix::zeros(d, d);
@@ -709,13 +728,18 @@ impl Gp {
         let k = DVector::from_fn(n, |j, _| {
             self.signal_var * crate::numeric::exp_nonpositive(-0.5 * r.row(j).norm_squared())
         });
-        let precision = self.precision.view();
-        let beta = precision * &k;
+        let precision = self.precision.columns();
+        let product = |b: &DMatrix<f64>| {
+            let rounding = simd::Rounding::of_nalgebra(n, n, b.ncols());
+            simd::mat_mul(fma, precision, b, rounding)
+        };
+        let beta = product(&DMatrix::from_column_slice(n, 1, k.as_slice()));
+        let beta = DVector::from_column_slice(beta.as_slice());
         let mut jac = r.clone();
         for j in 0..n {
             jac.row_mut(j).scale_mut(k[j]);
         }
-        let a_jac = precision * &jac;
+        let a_jac = product(&jac);
         let jt_a_j = jac.tr_mul(&a_jac);
         // Σ w_j (r_j r_jᵀ − I) = Rᵀ diag(w) R − (Σ w) I for the weights w = α∘k and β∘k.
         let weighted = |w: &DVector<f64>| {
