@@ -555,10 +555,9 @@ fn search(
         .map(|at| Ascent::new(at, params))
         .collect();
 
-    let mut trails = Trails::new(params.join_radius);
+    let mut meetings = Meetings::new(params.join_radius, ascents.len());
     // Starts that already share a cell meet before their first step, as after any other.
-    join_met_starts(&mut ascents, params.join_radius);
-    trails.join_and_record(&mut ascents);
+    meetings.meet(&mut ascents);
     loop {
         let mut active = Vec::new();
         let mut stationary = Vec::new();
@@ -664,8 +663,7 @@ fn search(
                 }
             }
         }
-        join_met_starts(&mut ascents, params.join_radius);
-        trails.join_and_record(&mut ascents);
+        meetings.meet(&mut ascents);
     }
 
     let found: Vec<Maximum> = (0..ascents.len())
@@ -720,44 +718,143 @@ impl simd::WithExponential for Proposals<'_, '_> {
     }
 }
 
-/// Lets every running start that shares a `radius` cell with a start of higher merit (ties: the
-/// lower index) join it. The order makes joins acyclic.
-fn join_met_starts(ascents: &mut [Ascent], radius: f64) {
-    // Every start's cell, computed once into one buffer; the map borrows its keys from it.
-    let d = ascents.first().map_or(0, |a| a.at.z.len());
-    let cells: Vec<i64> = ascents
-        .iter()
-        .flat_map(|a| a.at.z.iter().map(|v| (v / radius).floor() as i64))
-        .collect();
-    let cell = |i: usize| &cells[i * d..(i + 1) * d];
-    let mut leader: CellMap<&[i64], usize> =
-        CellMap::with_capacity_and_hasher(ascents.len(), Default::default());
-    for (i, a) in ascents.iter().enumerate() {
-        if a.joined.is_some() {
-            continue;
+/// Where ascents meet, round after round: starts that share a cell ([`join_met_starts`]) and
+/// trails ([`Trails`]). An ascent that is done and has not joined another never moves again, so
+/// once a round's meetings have seen it, its cell is kept (in `leaders`, and on the trails)
+/// instead of being computed and hashed again in every later round: the same joins as looking
+/// at every ascent each round, for the running ones only (late rounds have a few of them among
+/// hundreds of settled ones).
+struct Meetings {
+    radius: f64,
+    trails: Trails,
+    /// Per ascent: done, not joined, and seen by a round's meetings.
+    settled: Vec<bool>,
+    /// For every cell that holds settled ascents, the best of them (by merit, then the lower
+    /// index).
+    leaders: CellMap<Box<[i64]>, usize>,
+}
+
+impl Meetings {
+    fn new(radius: f64, ascents: usize) -> Self {
+        Self {
+            radius,
+            trails: Trails::new(),
+            settled: vec![false; ascents],
+            leaders: CellMap::default(),
         }
-        let better = |j: usize| {
-            let b = &ascents[j];
-            b.at.merit > a.at.merit || (b.at.merit == a.at.merit && j < i)
-        };
+    }
+
+    /// The round's joins: starts that meet, then trails; then the ascents that are now done
+    /// for good are settled.
+    fn meet(&mut self, ascents: &mut [Ascent]) {
+        let fresh: Vec<usize> = (0..ascents.len())
+            .filter(|&i| ascents[i].joined.is_none() && !self.settled[i])
+            .collect();
+        let cells = Cells::of(ascents, &fresh, self.radius);
+        join_met_starts(ascents, &cells, &mut self.leaders);
+        self.trails.join_and_record(ascents, &cells);
+        for (settled, a) in self.settled.iter_mut().zip(ascents.iter()) {
+            *settled |= a.done && a.joined.is_none();
+        }
+    }
+}
+
+/// The grid cells of some ascents (in index order), computed once a round for both kinds of
+/// meeting.
+struct Cells {
+    ascents: Vec<usize>,
+    d: usize,
+    coords: Vec<i64>,
+}
+
+impl Cells {
+    fn of(ascents: &[Ascent], which: &[usize], radius: f64) -> Self {
+        let d = ascents.first().map_or(0, |a| a.at.z.len());
+        let coords = which
+            .iter()
+            .flat_map(|&i| ascents[i].at.z.iter().map(|v| floor_to_i64(v / radius)))
+            .collect();
+        Self {
+            ascents: which.to_vec(),
+            d,
+            coords,
+        }
+    }
+
+    /// The `f`-th ascent's cell.
+    fn cell(&self, f: usize) -> &[i64] {
+        &self.coords[f * self.d..(f + 1) * self.d]
+    }
+}
+
+/// `x.floor() as i64`, without the call to libm's `floor` that a baseline x86-64 build makes
+/// (SSE2 has no rounding instruction): the truncation, one less where it rounded up. The same
+/// value for every `x`, saturating at the ends of `i64` and 0 for NaN as the cast does.
+fn floor_to_i64(x: f64) -> i64 {
+    let t = x as i64;
+    if (t as f64) > x {
+        t.saturating_sub(1)
+    } else {
+        t
+    }
+}
+
+/// Lets every running start that shares a cell with a start of higher merit (ties: the lower
+/// index) join it. The order makes joins acyclic. `cells` holds the unsettled starts; the
+/// settled ones (done and not joined in an earlier round) are leaders through `leaders`, the
+/// best of them per cell, which the starts done since join here.
+fn join_met_starts(
+    ascents: &mut [Ascent],
+    cells: &Cells,
+    leaders: &mut CellMap<Box<[i64]>, usize>,
+) {
+    // Whether start j is better than start i.
+    let better = |j: usize, i: usize| {
+        let (a, b) = (&ascents[i], &ascents[j]);
+        b.at.merit > a.at.merit || (b.at.merit == a.at.merit && j < i)
+    };
+    let fresh = &cells.ascents;
+    let mut leader: CellMap<&[i64], usize> =
+        CellMap::with_capacity_and_hasher(fresh.len(), Default::default());
+    for (f, &i) in fresh.iter().enumerate() {
         leader
-            .entry(cell(i))
+            .entry(cells.cell(f))
             .and_modify(|j| {
-                if !better(*j) {
+                if !better(*j, i) {
                     *j = i;
                 }
             })
             .or_insert(i);
     }
-    let joins: Vec<(usize, usize)> = ascents
+    let joins: Vec<(usize, usize)> = fresh
         .iter()
         .enumerate()
-        .filter(|(_, a)| !a.done && a.joined.is_none())
-        .filter_map(|(i, _)| match leader.get(cell(i)) {
-            Some(&j) if j != i => Some((i, j)),
-            _ => None,
+        .filter(|&(_, &i)| !ascents[i].done)
+        .filter_map(|(f, &i)| {
+            let mut j = leader[cells.cell(f)];
+            if let Some(&s) = leaders.get(cells.cell(f))
+                && better(s, j)
+            {
+                j = s;
+            }
+            (j != i).then_some((i, j))
         })
         .collect();
+    for (f, &i) in fresh.iter().enumerate() {
+        if !ascents[i].done {
+            continue;
+        }
+        match leaders.get_mut(cells.cell(f)) {
+            Some(j) => {
+                if better(i, *j) {
+                    *j = i;
+                }
+            }
+            None => {
+                leaders.insert(cells.cell(f).into(), i);
+            }
+        }
+    }
     for (i, j) in joins {
         ascents[i].joined = Some(j);
         ascents[i].done = true;
@@ -771,41 +868,35 @@ type CellMap<K, V> = std::collections::HashMap<K, V, foldhash::fast::FixedState>
 /// The cells every ascent has visited, with the best merit it had there: a start that enters a
 /// cell another ascent passed through at a merit at least its own joins that ascent.
 struct Trails {
-    radius: f64,
     cells: CellMap<Box<[i64]>, (usize, f64)>,
-    key: Vec<i64>,
 }
 
 impl Trails {
-    fn new(radius: f64) -> Self {
+    fn new() -> Self {
         Self {
-            radius,
             cells: CellMap::default(),
-            key: Vec::new(),
         }
     }
 
-    fn cell(&mut self, z: &DVector<f64>) {
-        self.key.clear();
-        self.key
-            .extend(z.iter().map(|v| (v / self.radius).floor() as i64));
-    }
-
-    fn join_and_record(&mut self, ascents: &mut [Ascent]) {
+    /// Joins the running ascents of `cells` that entered a trail where it was at least as
+    /// high, and records where the others are (those that joined a start this round are
+    /// skipped; settled ascents are not in `cells`: recorded when they were done, they have not
+    /// moved since).
+    fn join_and_record(&mut self, ascents: &mut [Ascent], cells: &Cells) {
         let root = |ascents: &[Ascent], mut k: usize| {
             while let Some(j) = ascents[k].joined {
                 k = j;
             }
             k
         };
-        for i in 0..ascents.len() {
+        for (f, &i) in cells.ascents.iter().enumerate() {
             if ascents[i].joined.is_some() {
                 continue;
             }
-            self.cell(&ascents[i].at.z);
+            let key = cells.cell(f);
             let merit = ascents[i].at.merit;
             if !ascents[i].done
-                && let Some(&(j, m)) = self.cells.get(&self.key[..])
+                && let Some(&(j, m)) = self.cells.get(key)
                 && m >= merit
             {
                 let r = root(ascents, j);
@@ -815,15 +906,14 @@ impl Trails {
                     continue;
                 }
             }
-            match self.cells.get_mut(&self.key[..]) {
+            match self.cells.get_mut(key) {
                 Some(e) => {
                     if merit > e.1 {
                         *e = (i, merit);
                     }
                 }
                 None => {
-                    self.cells
-                        .insert(self.key.clone().into_boxed_slice(), (i, merit));
+                    self.cells.insert(key.into(), (i, merit));
                 }
             }
         }
@@ -1103,6 +1193,44 @@ mod tests {
         }
     }
 
+    /// One round of trail joins over every ascent that has not joined another.
+    fn record(trails: &mut Trails, ascents: &mut [Ascent], radius: f64) {
+        let which: Vec<usize> = (0..ascents.len())
+            .filter(|&i| ascents[i].joined.is_none())
+            .collect();
+        let cells = Cells::of(ascents, &which, radius);
+        trails.join_and_record(ascents, &cells);
+    }
+
+    #[test]
+    fn the_cell_floor_is_the_floor() {
+        for x in [
+            -2.5,
+            -2.0,
+            -1e-300,
+            -0.0,
+            0.0,
+            1e-300,
+            0.3,
+            2.0,
+            2.5,
+            1e17,
+            -1e17,
+            1e300,
+            -1e300,
+            f64::NAN,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+        ] {
+            assert_eq!(floor_to_i64(x), x.floor() as i64, "{x}");
+        }
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        for _ in 0..100_000 {
+            let x = rng.random_range(-1e3..1e3) / 0.3;
+            assert_eq!(floor_to_i64(x), x.floor() as i64, "{x}");
+        }
+    }
+
     #[test]
     fn a_start_joins_a_trail_only_where_the_trail_was_at_least_as_high() {
         let gp = gp_2d(&[([0.0, 0.0], 0.3), ([0.8, 0.3], 0.9)]);
@@ -1114,15 +1242,15 @@ mod tests {
             Ascent::new(at([0.5, 0.2]), &params),
             Ascent::new(at([-1.5, 1.5]), &params),
         ];
-        let mut trails = Trails::new(params.join_radius);
-        trails.join_and_record(&mut ascents);
+        let mut trails = Trails::new();
+        record(&mut trails, &mut ascents, params.join_radius);
         assert!(ascents.iter().all(|a| a.joined.is_none()));
         // The first ascent moves on; the second arrives where the first was, at a lower merit.
         ascents[0].at = at([0.7, 0.3]);
         let mut lower = at([0.5, 0.2]);
         lower.merit -= 1e-3;
         ascents[1].at = lower;
-        trails.join_and_record(&mut ascents);
+        record(&mut trails, &mut ascents, params.join_radius);
         assert_eq!(ascents[1].joined, Some(0));
         assert!(ascents[1].done && ascents[0].joined.is_none());
         // A start that is higher than the trail was there does not join it.
@@ -1130,13 +1258,13 @@ mod tests {
             Ascent::new(at([0.5, 0.2]), &params),
             Ascent::new(at([-1.5, 1.5]), &params),
         ];
-        let mut trails = Trails::new(params.join_radius);
-        trails.join_and_record(&mut again);
+        let mut trails = Trails::new();
+        record(&mut trails, &mut again, params.join_radius);
         again[0].at = at([0.7, 0.3]);
         let mut higher = at([0.5, 0.2]);
         higher.merit += 1e-3;
         again[1].at = higher;
-        trails.join_and_record(&mut again);
+        record(&mut trails, &mut again, params.join_radius);
         assert!(again[1].joined.is_none() && !again[1].done);
     }
 
