@@ -18,8 +18,10 @@ use rayon::prelude::*;
 /// (fused) for a chunk of more than five, nalgebra's own below (see `simd::Rounding`). Once the
 /// size of a parallel task, kept so that every result stays what it was.
 const PROBE_CHUNK: usize = 64;
-/// Points × stored inputs from which a batch of probes is divided over the threads.
-const PARALLEL_WORK: usize = 2000;
+/// Points × stored inputs from which a batch of probes is divided over the threads: at N = 100,
+/// ten points (each thread's share, five 100 × 100 products, is about 5 µs; 6-D asks at N = 100
+/// were 4 % faster than from 2000, 5–10 % faster than from 5000 or 10 000).
+const PARALLEL_WORK: usize = 1000;
 /// The fewest points per thread for a batch to be divided by points rather than by rows.
 const MIN_POINTS_PER_THREAD: usize = 4;
 /// Points per parallel task of [`Gp::predict_scaled`]: a plot has thousands, and each task's

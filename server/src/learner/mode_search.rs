@@ -691,9 +691,11 @@ fn search(
 }
 
 /// Running starts × stored inputs from which a round's proposals are planned on every thread:
-/// a step bound's term is a few nanoseconds, so below about 50 µs of terms handing half of them
-/// to the other thread costs more than it saves (at 2000, asks at N = 100 took 4–6 % longer).
-const PARALLEL_WORK: usize = 20000;
+/// a step bound's term is a few nanoseconds, so below about 10 µs of terms handing half of them
+/// to the other thread costs more than it saves. (Measured against 20 000 once the probes split
+/// from 1000, [`Gp::probe_with_distances`]: 6-D N = 100 asks 5–7 % faster at 5000 and at 2000,
+/// which an earlier measurement, with the probes split from 2000, had found 4–6 % slower.)
+const PARALLEL_WORK: usize = 5000;
 /// The fewest starts one thread plans in a parallel round.
 const PARALLEL_MIN_STARTS: usize = 4;
 
