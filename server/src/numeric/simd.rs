@@ -412,20 +412,28 @@ mod fma {
             }
         }
 
+        /// Rows `r .. r + 4H` of `a`'s column `j`, four to a register. A method rather than a
+        /// closure: a closure that the compiler leaves out of line (it did in the six-column
+        /// kernel) is compiled without AVX2 and hands its registers back through memory.
+        #[inline(always)]
+        fn column<const H: usize>(&self, j: usize, r: usize) -> [f64x4; H] {
+            let c = &self.a[j * self.stride + r..][..4 * H];
+            std::array::from_fn(|h| {
+                let v: [f64; 4] = c[4 * h..4 * h + 4].try_into().expect("four entries");
+                pulp::cast(v)
+            })
+        }
+
         /// Rows `r .. r + 4H` of `P` result columns, the accumulators in registers.
         #[inline(always)]
         // `j` indexes `a`'s columns and every `b` column of the group alike.
         #[allow(clippy::needless_range_loop)]
         fn rows<const P: usize, const H: usize>(&self, r: usize, o: &mut [f64]) {
             let (simd, k, m) = (self.simd, self.k, self.m);
-            let bp: [&[f64]; P] = std::array::from_fn(|p| &self.b[p * k..(p + 1) * k]);
-            let col = |j: usize| -> [f64x4; H] {
-                let c = &self.a[j * self.stride + r..][..4 * H];
-                std::array::from_fn(|h| {
-                    let v: [f64; 4] = c[4 * h..4 * h + 4].try_into().expect("four entries");
-                    pulp::cast(v)
-                })
-            };
+            let mut bp: [&[f64]; P] = [&[]; P];
+            for (p, bp) in bp.iter_mut().enumerate() {
+                *bp = &self.b[p * k..(p + 1) * k];
+            }
             let zero = simd.splat_f64s(0.0);
             let mut c = [[zero; H]; P];
             if self.fused {
@@ -433,7 +441,7 @@ mod fma {
                 for c0 in (0..k).step_by(KC) {
                     let mut acc = [[zero; H]; P];
                     for j in c0..(c0 + KC).min(k) {
-                        let aj = col(j);
+                        let aj = self.column::<H>(j, r);
                         for p in 0..P {
                             let bj = simd.splat_f64s(bp[p][j]);
                             for h in 0..H {
@@ -453,7 +461,7 @@ mod fma {
                 }
             } else {
                 // y = a₀ b₀, then y = aⱼ bⱼ + y.
-                let a0 = col(0);
+                let a0 = self.column::<H>(0, r);
                 for p in 0..P {
                     let b0 = simd.splat_f64s(bp[p][0]);
                     for h in 0..H {
@@ -461,7 +469,7 @@ mod fma {
                     }
                 }
                 for j in 1..k {
-                    let aj = col(j);
+                    let aj = self.column::<H>(j, r);
                     for p in 0..P {
                         let bj = simd.splat_f64s(bp[p][j]);
                         for h in 0..H {
