@@ -692,9 +692,10 @@ fn search(
 
 /// Running starts × stored inputs from which a round's proposals are planned on every thread:
 /// a step bound's term is a few nanoseconds, so below about 10 µs of terms handing half of them
-/// to the other thread costs more than it saves. (Measured against 20 000 once the probes split
-/// from 1000, [`Gp::probe_with_distances`]: 6-D N = 100 asks 5–7 % faster at 5000 and at 2000,
-/// which an earlier measurement, with the probes split from 2000, had found 4–6 % slower.)
+/// to the other thread costs more than it saves. (With the probes split from 1000,
+/// [`Gp::probe_with_distances`], 6-D N = 100 asks were 7 % faster at 5000 than at 20 000 and the
+/// same at 2000 as at 5000; an earlier measurement, with the probes split from 2000, had found
+/// 2000 4–6 % slower than 20 000.)
 const PARALLEL_WORK: usize = 5000;
 /// The fewest starts one thread plans in a parallel round.
 const PARALLEL_MIN_STARTS: usize = 4;
@@ -752,7 +753,7 @@ impl Meetings {
         let fresh: Vec<usize> = (0..ascents.len())
             .filter(|&i| ascents[i].joined.is_none() && !self.settled[i])
             .collect();
-        let cells = Cells::of(ascents, &fresh, self.radius);
+        let cells = Cells::of(ascents, fresh, self.radius);
         join_met_starts(ascents, &cells, &mut self.leaders);
         self.trails.join_and_record(ascents, &cells);
         for (settled, a) in self.settled.iter_mut().zip(ascents.iter()) {
@@ -770,14 +771,14 @@ struct Cells {
 }
 
 impl Cells {
-    fn of(ascents: &[Ascent], which: &[usize], radius: f64) -> Self {
+    fn of(ascents: &[Ascent], which: Vec<usize>, radius: f64) -> Self {
         let d = ascents.first().map_or(0, |a| a.at.z.len());
         let coords = which
             .iter()
             .flat_map(|&i| ascents[i].at.z.iter().map(|v| floor_to_i64(v / radius)))
             .collect();
         Self {
-            ascents: which.to_vec(),
+            ascents: which,
             d,
             coords,
         }
@@ -1200,7 +1201,7 @@ mod tests {
         let which: Vec<usize> = (0..ascents.len())
             .filter(|&i| ascents[i].joined.is_none())
             .collect();
-        let cells = Cells::of(ascents, &which, radius);
+        let cells = Cells::of(ascents, which, radius);
         trails.join_and_record(ascents, &cells);
     }
 
